@@ -1,0 +1,138 @@
+"""The options of the update rule (ALGORITHM.md §§1–9), as one immutable, validated record."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any, Literal
+
+from ._validation import require_choice, require_positive
+
+Weighting = Literal["pi2", "cma-es", "cem"]
+Projection = Literal["covar", "identity", "none"]
+Bound = Literal["per_step", "after_averaging"]
+Temporal = Literal["linear", "activation"]
+CovarUpdate = Literal["adapt", "fixed", "decay"]
+CovarCenter = Literal["old", "new"]
+
+WEIGHTINGS: tuple[str, ...] = ("pi2", "cma-es", "cem")
+PROJECTIONS: tuple[str, ...] = ("covar", "identity", "none")
+BOUNDS: tuple[str, ...] = ("per_step", "after_averaging")
+TEMPORALS: tuple[str, ...] = ("linear", "activation")
+COVAR_UPDATES: tuple[str, ...] = ("adapt", "fixed", "decay")
+COVAR_CENTERS: tuple[str, ...] = ("old", "new")
+
+
+@dataclass(frozen=True)
+class UpdateConfig:
+    """Every choice of the probability-weighted-averaging family, explicit and typed.
+
+    The defaults are Algorithm 1 of Stulp & Oudeyer (2012) read literally.
+
+    Attributes
+    ----------
+    weighting
+        How costs become probabilities: ``"pi2"`` exponentiation with eliteness h (Alg. 1 l. 18),
+        ``"cma-es"`` log-rank weights of the μ best, ``"cem"`` 1/μ for the μ best.
+    eliteness
+        h for ``"pi2"`` (default 10); μ for ``"cma-es"``/``"cem"`` (default ⌊K/2⌋).
+    projection
+        Metric of the projection matrix M_i onto the basis g_i (footnote 1): ``"covar"``
+        M = Σ g gᵀ / (gᵀ Σ g), ``"identity"`` M = g gᵀ / (gᵀ g), ``"none"`` M = I.
+    bound
+        Apply boundcovar to each time step's covariance (``"per_step"``, Alg. 1 l. 24) or once
+        to the time-averaged covariance (``"after_averaging"``).
+    temporal
+        Temporal averaging weights: ``"linear"`` T_i ∝ N − i (Alg. 1 l. 27), or ``"activation"``
+        w_{b,i} ∝ (N − i) g_{i,b} per parameter (Theodorou et al. 2010). The covariance is always
+        averaged with the linear weights, so that it stays positive definite.
+    covar_update
+        ``"adapt"`` (PI²-CMA), ``"fixed"`` (PI²), ``"decay"`` (Σ ← decay² Σ each update).
+    decay
+        γ of ``covar_update="decay"``, in (0, 1].
+    covar_min, covar_max
+        Lower/upper bounds on the eigenvalues of each covariance (λ_min, λ_max); None = unbounded.
+    covar_min_relative
+        Additional floor at this fraction of the largest eigenvalue; None = off.
+    diagonal
+        Zero the off-diagonal terms of the new covariance before bounding ([15] in the paper).
+    learning_rate
+        η of the low-pass Σ ← (1 − η) Σ_old + η Σ_new; 1 = no filter.
+    evolution_paths
+        CMA-ES cumulation (p_σ, σ, p_c, rank-one + rank-μ update; ALGORITHM.md §8).
+    episodic
+        Sum per-time-step costs into one cost per rollout and update once (PI-BB, CEM, CMA-ES).
+        Costs given as a (K,) vector are always episodic.
+    covar_center
+        Centre of the episodic covariance estimate: the ``"old"`` mean (PI-BB) or the ``"new"``
+        mean (CEM).
+    """
+
+    weighting: Weighting = "pi2"
+    eliteness: float | None = None
+    projection: Projection = "covar"
+    bound: Bound = "per_step"
+    temporal: Temporal = "linear"
+    covar_update: CovarUpdate = "adapt"
+    decay: float = 0.95
+    covar_min: float | None = None
+    covar_max: float | None = None
+    covar_min_relative: float | None = None
+    diagonal: bool = False
+    learning_rate: float = 1.0
+    evolution_paths: bool = False
+    episodic: bool = False
+    covar_center: CovarCenter = "old"
+
+    def __post_init__(self) -> None:
+        require_choice("weighting", self.weighting, WEIGHTINGS)
+        require_choice("projection", self.projection, PROJECTIONS)
+        require_choice("bound", self.bound, BOUNDS)
+        require_choice("temporal", self.temporal, TEMPORALS)
+        require_choice("covar_update", self.covar_update, COVAR_UPDATES)
+        require_choice("covar_center", self.covar_center, COVAR_CENTERS)
+        if self.eliteness is not None:
+            require_positive("eliteness", float(self.eliteness))
+            if self.weighting != "pi2" and float(self.eliteness) < 1:
+                raise ValueError(
+                    f"eliteness is the number μ of elites for weighting={self.weighting!r} "
+                    f"and must be >= 1, got {self.eliteness!r}"
+                )
+        if not 0 < self.decay <= 1:
+            raise ValueError(f"decay must be in (0, 1], got {self.decay!r}")
+        if not 0 < self.learning_rate <= 1:
+            raise ValueError(f"learning_rate must be in (0, 1], got {self.learning_rate!r}")
+        if self.covar_min is not None:
+            require_positive("covar_min", float(self.covar_min))
+        if self.covar_max is not None:
+            require_positive("covar_max", float(self.covar_max))
+        if (
+            self.covar_min is not None
+            and self.covar_max is not None
+            and self.covar_min > self.covar_max
+        ):
+            raise ValueError(
+                f"covar_min must be <= covar_max, got covar_min={self.covar_min!r} > "
+                f"covar_max={self.covar_max!r}"
+            )
+        if self.covar_min_relative is not None and not 0 < self.covar_min_relative <= 1:
+            raise ValueError(
+                f"covar_min_relative must be in (0, 1], got {self.covar_min_relative!r}"
+            )
+
+    def replace(self, **changes: Any) -> UpdateConfig:
+        """A copy with some options changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any]) -> UpdateConfig:
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise ValueError(
+                f"unknown update option(s) {', '.join(unknown)}; allowed: {', '.join(sorted(known))}"
+            )
+        return cls(**values)

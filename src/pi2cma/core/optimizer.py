@@ -1,0 +1,367 @@
+"""Ask/tell optimizers: one class holding the state, presets that choose the options.
+
+The classes only hold state and choose options; the mathematics is in :mod:`pi2cma.core.update`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ._validation import (
+    FloatArray,
+    as_float_array,
+    require_finite,
+    require_spd,
+)
+from .config import Bound, CovarCenter, CovarUpdate, Projection, Temporal, UpdateConfig, Weighting
+from .covariance import exploration_magnitude
+from .paths import PathState
+from .update import UpdateInfo, update_unchecked, validate_update_inputs
+
+RngLike = int | np.random.Generator | np.random.SeedSequence | None
+
+
+def make_generators(rng: RngLike | Sequence[RngLike], n_sessions: int | None) -> list[np.random.Generator]:
+    """One Generator per session.
+
+    A single seed for a batch of S sessions is split with ``SeedSequence.spawn(S)``; a sequence
+    gives each session its own seed or Generator.  ``n_sessions`` None means an unbatched
+    optimizer (one generator).
+    """
+    count = 1 if n_sessions is None else n_sessions
+    if isinstance(rng, Sequence) and not isinstance(rng, (str, bytes)):
+        if len(rng) != count:
+            raise ValueError(f"rng must hold one seed per session ({count}), got {len(rng)}")
+        return [_one_generator(r) for r in rng]
+    if count == 1:
+        return [_one_generator(rng)]
+    if isinstance(rng, np.random.Generator):
+        raise ValueError("rng for a batch of sessions must be a seed or a sequence of generators")
+    sequence = rng if isinstance(rng, np.random.SeedSequence) else np.random.SeedSequence(rng)
+    return [np.random.default_rng(child) for child in sequence.spawn(count)]
+
+
+def _one_generator(rng: Any) -> np.random.Generator:
+    if isinstance(rng, np.random.Generator):
+        return rng
+    if rng is None or isinstance(rng, (int, np.integer, np.random.SeedSequence)):
+        return np.random.default_rng(rng)
+    raise TypeError(f"rng must be an int seed, a SeedSequence or a numpy Generator, got {rng!r}")
+
+
+def initial_covariance(covar: Any, batch_shape: tuple[int, ...], n_dims: int, n_params: int) -> FloatArray:
+    """Expand ``covar`` (scalar λ, (M,) per dimension, (M, B, B) or (..., M, B, B)) to (..., M, B, B)."""
+    array = as_float_array("covar", covar)
+    eye = np.eye(n_params)
+    if array.ndim == 0:
+        full = float(array) * np.broadcast_to(eye, (n_dims, n_params, n_params))
+    elif array.shape == (n_dims,):
+        full = array[:, None, None] * eye
+    elif array.shape[-3:] == (n_dims, n_params, n_params) and array.ndim in (3, 3 + len(batch_shape)):
+        full = array
+    else:
+        raise ValueError(
+            "covar must be a scalar, an (M,) vector of per-dimension variances or an "
+            f"(M, B, B) = {(n_dims, n_params, n_params)} array, got shape {array.shape}"
+        )
+    full = np.array(np.broadcast_to(full, (*batch_shape, n_dims, n_params, n_params)), dtype=float)
+    require_finite("covar", full)
+    require_spd("covar", full)
+    return full
+
+
+class Optimizer:
+    """Probability-weighted averaging with every option explicit (ALGORITHM.md §§1–9).
+
+    Parameters
+    ----------
+    mean
+        Initial parameters θ_μ, (M, B) — or (S, M, B) for S independent sessions updated in one
+        vectorised call.
+    covar
+        Initial covariance: scalar λ (λ·I per dimension), (M,) per dimension, or (M, B, B).
+    basis
+        (N, B) basis activations g_i, needed by the projection of per-time-step updates.
+    n_samples
+        K rollouts per update (≥ 2).
+    first_is_mean
+        Sample 0 is the mean itself (zero noise); the other K − 1 are drawn.
+    rng
+        Seed, ``SeedSequence`` or Generator (for S sessions: one seed, split by
+        ``SeedSequence.spawn``, or one per session).  Its state is part of :attr:`state`.
+
+    The remaining keywords are the fields of :class:`~pi2cma.core.config.UpdateConfig`.
+    """
+
+    preset: ClassVar[str] = "custom"
+
+    def __init__(
+        self,
+        mean: Any,
+        covar: Any = 1.0,
+        basis: Any = None,
+        n_samples: int = 10,
+        eliteness: float | None = None,
+        weighting: Weighting = "pi2",
+        first_is_mean: bool = False,
+        projection: Projection = "covar",
+        bound: Bound = "per_step",
+        temporal: Temporal = "linear",
+        covar_update: CovarUpdate = "adapt",
+        decay: float = 0.95,
+        covar_min: float | None = None,
+        covar_max: float | None = None,
+        covar_min_relative: float | None = None,
+        diagonal: bool = False,
+        learning_rate: float = 1.0,
+        evolution_paths: bool = False,
+        episodic: bool = False,
+        covar_center: CovarCenter = "old",
+        rng: RngLike | Sequence[RngLike] = None,
+    ) -> None:
+        self._config = UpdateConfig(
+            weighting=weighting,
+            eliteness=eliteness,
+            projection=projection,
+            bound=bound,
+            temporal=temporal,
+            covar_update=covar_update,
+            decay=decay,
+            covar_min=covar_min,
+            covar_max=covar_max,
+            covar_min_relative=covar_min_relative,
+            diagonal=diagonal,
+            learning_rate=learning_rate,
+            evolution_paths=evolution_paths,
+            episodic=episodic,
+            covar_center=covar_center,
+        )
+        mean_a = as_float_array("mean", mean)
+        if mean_a.ndim not in (2, 3):
+            raise ValueError(
+                f"mean must have shape (M, B) or (S, M, B) for S sessions, got {mean_a.shape}; "
+                "a single parameter vector of length n is mean.reshape(1, n)"
+            )
+        require_finite("mean", mean_a)
+        if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)):
+            raise TypeError(f"n_samples must be an int >= 2, got {n_samples!r}")
+        if n_samples < 2 + int(first_is_mean):
+            raise ValueError(
+                f"n_samples must be >= {2 + int(first_is_mean)}"
+                f"{' with first_is_mean=True' if first_is_mean else ''}, got {n_samples}"
+            )
+        self._batch_shape: tuple[int, ...] = tuple(mean_a.shape[:-2])
+        n_dims, n_params = mean_a.shape[-2:]
+        self._mean = mean_a.copy()
+        self._covar = initial_covariance(covar, self._batch_shape, n_dims, n_params)
+        self._basis: FloatArray | None = None
+        if basis is not None:
+            basis_a = as_float_array("basis", basis)
+            if basis_a.ndim != 2 or basis_a.shape[1] != n_params:
+                raise ValueError(f"basis must have shape (N, B) with B = {n_params}, got {basis_a.shape}")
+            require_finite("basis", basis_a)
+            self._basis = basis_a.copy()
+        self._n_samples = int(n_samples)
+        self._first_is_mean = bool(first_is_mean)
+        n_sessions = self._batch_shape[0] if self._batch_shape else None
+        self._generators = make_generators(rng, n_sessions)
+        self._paths: PathState | None = None
+        if evolution_paths:
+            self._paths = PathState.initial(self._mean.shape[:-1], n_params)
+        self._n_updates = 0
+        self._last_info: UpdateInfo | None = None
+
+    # ------------------------------------------------------------------ read-only state
+    @property
+    def mean(self) -> FloatArray:
+        """θ_μ, (M, B) or (S, M, B)."""
+        return self._mean.copy()
+
+    @property
+    def covar(self) -> FloatArray:
+        """Σ_m, (M, B, B) or (S, M, B, B)."""
+        return self._covar.copy()
+
+    @property
+    def exploration(self) -> FloatArray:
+        """λ_m, the largest eigenvalue of each Σ_m: (M,) or (S, M)."""
+        return exploration_magnitude(self._covar)
+
+    @property
+    def config(self) -> UpdateConfig:
+        return self._config
+
+    @property
+    def basis(self) -> FloatArray | None:
+        return None if self._basis is None else self._basis.copy()
+
+    @property
+    def n_samples(self) -> int:
+        return self._n_samples
+
+    @property
+    def first_is_mean(self) -> bool:
+        return self._first_is_mean
+
+    @property
+    def n_updates(self) -> int:
+        return self._n_updates
+
+    @property
+    def paths(self) -> PathState | None:
+        return self._paths
+
+    @property
+    def last_info(self) -> UpdateInfo | None:
+        """What the last :meth:`tell` computed (probabilities, weights), or None."""
+        return self._last_info
+
+    # ------------------------------------------------------------------ ask / tell
+    def ask(self) -> FloatArray:
+        """Draw K parameter samples θ_k ~ N(θ_μ, Σ): (K, M, B), or (S, K, M, B) for sessions."""
+        n_dims, n_params = self._mean.shape[-2:]
+        n_drawn = self._n_samples - int(self._first_is_mean)
+        noise = np.stack(
+            [g.standard_normal((n_drawn, n_dims, n_params)) for g in self._generators]
+        )  # (S or 1, K', M, B)
+        if not self._batch_shape:
+            noise = noise[0]
+        if self._first_is_mean:
+            noise = np.concatenate([np.zeros_like(noise[..., :1, :, :]), noise], axis=-3)
+        factor = np.linalg.cholesky(self._covar)  # (..., M, B, B)
+        return self._mean[..., None, :, :] + np.einsum("...mbc,...kmc->...kmb", factor, noise)
+
+    def tell(self, samples: Any, costs: Any) -> None:
+        """Update the distribution from the rollouts of ``samples``.
+
+        ``samples`` (K, M, B) as returned by :meth:`ask` (possibly modified); ``costs`` (K, N) per
+        time step with the terminal cost in the last step, or (K,) episodic.  With sessions, both
+        carry the leading S axis.
+        """
+        samples_a = as_float_array("samples", samples)
+        costs_a = as_float_array("costs", costs)
+        validate_update_inputs(
+            self._mean, self._covar, samples_a, costs_a, self._basis, self._config, check_covar=False
+        )
+        if samples_a.shape[-3] != self._n_samples:
+            raise ValueError(
+                f"samples must hold K = n_samples = {self._n_samples} samples, "
+                f"got {samples_a.shape[-3]}"
+            )
+        self._mean, self._covar, info = update_unchecked(
+            self._mean, self._covar, samples_a, costs_a, self._basis, self._config, self._paths
+        )
+        self._paths = info.paths
+        self._last_info = info
+        self._n_updates += 1
+
+    # ------------------------------------------------------------------ state
+    @property
+    def state(self) -> dict[str, Any]:
+        """The complete state (arrays copied, RNG states included): ``from_state`` round-trips it."""
+        paths = None
+        if self._paths is not None:
+            paths = {
+                "sigma": self._paths.sigma.copy(),
+                "path_sigma": self._paths.path_sigma.copy(),
+                "path_c": self._paths.path_c.copy(),
+                "generation": self._paths.generation,
+            }
+        return {
+            "preset": self.preset,
+            "config": self._config.to_dict(),
+            "n_samples": self._n_samples,
+            "first_is_mean": self._first_is_mean,
+            "mean": self._mean.copy(),
+            "covar": self._covar.copy(),
+            "basis": None if self._basis is None else self._basis.copy(),
+            "rng": [g.bit_generator.state for g in self._generators],
+            "bit_generator": [type(g.bit_generator).__name__ for g in self._generators],
+            "paths": paths,
+            "n_updates": self._n_updates,
+        }
+
+    @classmethod
+    def from_state(cls, state: dict[str, Any]) -> Optimizer:
+        """Rebuild an optimizer from :attr:`state`; it continues exactly as the original would."""
+        try:
+            config = UpdateConfig.from_dict(dict(state["config"]))
+            opt = cls.__new__(cls)
+            opt._config = config
+            opt._mean = np.array(state["mean"], dtype=float)
+            opt._covar = np.array(state["covar"], dtype=float)
+            opt._batch_shape = tuple(opt._mean.shape[:-2])
+            opt._basis = None if state["basis"] is None else np.array(state["basis"], dtype=float)
+            opt._n_samples = int(state["n_samples"])
+            opt._first_is_mean = bool(state["first_is_mean"])
+            generators = []
+            for name, rng_state in zip(state["bit_generator"], state["rng"], strict=True):
+                bit_generator = getattr(np.random, str(name))()
+                bit_generator.state = rng_state
+                generators.append(np.random.Generator(bit_generator))
+            opt._generators = generators
+            paths = state["paths"]
+            opt._paths = None
+            if paths is not None:
+                opt._paths = PathState(
+                    np.array(paths["sigma"], dtype=float),
+                    np.array(paths["path_sigma"], dtype=float),
+                    np.array(paths["path_c"], dtype=float),
+                    int(paths["generation"]),
+                )
+            opt._n_updates = int(state["n_updates"])
+            opt._last_info = None
+        except (KeyError, TypeError, AttributeError) as error:
+            raise ValueError(f"state is not a complete optimizer state: {error!r}") from error
+        return opt
+
+
+class PI2CMA(Optimizer):
+    """PI²-CMA (Stulp & Sigaud 2012; Algorithm 1 of Stulp & Oudeyer 2012).
+
+    Per-time-step probability-weighted averaging of mean and covariance with projection onto the
+    basis and temporal averaging; boundcovar with ``covar_min``/``covar_max``.
+    """
+
+    preset = "pi2cma"
+
+
+class PI2(Optimizer):
+    """PI² (Theodorou et al. 2010): per-time-step mean update, fixed (or decaying) exploration."""
+
+    preset = "pi2"
+
+    def __init__(self, mean: Any, covar: Any = 1.0, *, covar_update: CovarUpdate = "fixed", **options: Any) -> None:
+        super().__init__(mean, covar, covar_update=covar_update, **options)
+
+
+class PIBB(Optimizer):
+    """PI-BB (Stulp & Sigaud 2012): episodic PI²-CMA, one update from the total cost."""
+
+    preset = "pibb"
+
+    def __init__(self, mean: Any, covar: Any = 1.0, *, episodic: bool = True, **options: Any) -> None:
+        super().__init__(mean, covar, episodic=episodic, **options)
+
+
+class CEM(Optimizer):
+    """Cross-entropy method: the μ best with equal weights, covariance around the new mean."""
+
+    preset = "cem"
+
+    def __init__(
+        self,
+        mean: Any,
+        covar: Any = 1.0,
+        *,
+        episodic: bool = True,
+        weighting: Weighting = "cem",
+        covar_center: CovarCenter = "new",
+        **options: Any,
+    ) -> None:
+        super().__init__(
+            mean, covar, episodic=episodic, weighting=weighting, covar_center=covar_center, **options
+        )

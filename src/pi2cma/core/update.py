@@ -1,0 +1,260 @@
+"""The pure update rule behind every optimizer's ``tell`` (ALGORITHM.md §§2–8).
+
+Shapes: K samples, N time steps, M policy dimensions, B parameters per dimension; any leading
+batch axes ``...`` (independent sessions) are carried through.
+
+* ``mean``    (..., M, B)      θ_μ
+* ``covar``   (..., M, B, B)   Σ_m
+* ``samples`` (..., K, M, B)   θ_k
+* ``costs``   (..., K, N)      per-time-step costs, terminal cost added to the last step, or
+  (..., K) for episodic (black-box) costs
+* ``basis``   (N, B)           basis activations g_i (eq 6), needed by the projection and by the
+  ``"activation"`` temporal weights
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._validation import FloatArray, as_float_array, require_finite, require_spd
+from .config import UpdateConfig
+from .covariance import bound_covar, symmetrize
+from .paths import PathState, cumulate
+from .weighting import costs_to_probabilities
+
+
+@dataclass(frozen=True)
+class UpdateInfo:
+    """What an update computed besides the new distribution.
+
+    probabilities: (..., K, N) per time step, or (..., K) for an episodic update.
+    weights: (..., K) the probabilities averaged over time with T_i (equal to ``probabilities``
+    when episodic) — the recombination weights of the evolution paths.
+    time_weights: (N,) T_i, or None when episodic.
+    paths: the new evolution-path state, or None when paths are off.
+    """
+
+    probabilities: FloatArray
+    weights: FloatArray
+    time_weights: FloatArray | None
+    paths: PathState | None
+
+
+def cost_to_go(costs: FloatArray) -> FloatArray:
+    """S_k,i = Σ_{j ≥ i} r_k,j (terminal cost already in the last step): (..., K, N) → same."""
+    return np.flip(np.cumsum(np.flip(costs, axis=-1), axis=-1), axis=-1)
+
+
+def linear_time_weights(n_steps: int) -> FloatArray:
+    """T_i = (N − i) / Σ_j (N − j), i = 0..N−1 (Alg. 1 line 27; the text's "(N−1)" is a typo)."""
+    weights = np.arange(n_steps, 0, -1, dtype=np.float64)
+    return weights / weights.sum()
+
+
+def activation_time_weights(basis: FloatArray) -> FloatArray:
+    """Theodorou's per-parameter weights w_{i,b} ∝ (N − i) g_{i,b}, normalised over i: (N, B)."""
+    n_steps = basis.shape[0]
+    raw = np.arange(n_steps, 0, -1, dtype=np.float64)[:, None] * basis
+    return raw / raw.sum(axis=0, keepdims=True)
+
+
+def projected_steps(
+    probabilities: FloatArray,
+    deviations: FloatArray,
+    covar: FloatArray,
+    basis: FloatArray | None,
+    projection: str,
+) -> FloatArray:
+    """δθ_i = Σ_k P_k,i M_i ε_k for every time step (Alg. 1 line 22): → (..., M, N, B).
+
+    ``probabilities`` (..., K, N), ``deviations`` ε (..., K, M, B), ``covar`` (..., M, B, B).
+    """
+    if projection == "none" or basis is None:
+        return np.einsum("...kn,...kmb->...mnb", probabilities, deviations)
+    # g_iᵀ Σ_k P_k,i ε_k  — (..., M, N)
+    weighted = np.einsum("...kn,...kmb->...mnb", probabilities, deviations)
+    along_basis = np.einsum("...mnb,nb->...mn", weighted, basis)
+    if projection == "covar":
+        metric_basis = np.einsum("...mbc,nc->...mnb", covar, basis)  # Σ g_i
+    else:
+        metric_basis = np.broadcast_to(basis, (*along_basis.shape, basis.shape[1]))
+    denominator = np.einsum("...mnb,nb->...mn", metric_basis, basis)  # g_iᵀ Σ g_i
+    return metric_basis * (along_basis / denominator)[..., None]
+
+
+def per_step_covariances(probabilities: FloatArray, deviations: FloatArray) -> FloatArray:
+    """Σ_i = Σ_k P_k,i ε_k ε_kᵀ (Alg. 1 line 23): → (..., M, N, B, B)."""
+    outer = deviations[..., :, None] * deviations[..., None, :]  # (..., K, M, B, B)
+    return np.einsum("...kn,...kmbc->...mnbc", probabilities, outer)
+
+
+def weighted_covariance(weights: FloatArray, deviations: FloatArray) -> FloatArray:
+    """Σ_k w_k ε_k ε_kᵀ: weights (..., K), deviations (..., K, M, B) → (..., M, B, B)."""
+    return np.einsum("...k,...kmb,...kmc->...mbc", weights, deviations, deviations)
+
+
+def _bound(covar: FloatArray, config: UpdateConfig) -> FloatArray:
+    if config.diagonal:
+        covar = np.eye(covar.shape[-1]) * np.diagonal(covar, axis1=-2, axis2=-1)[..., None, :]
+    return bound_covar(covar, config.covar_min, config.covar_max, config.covar_min_relative)
+
+
+def _bound_needed(config: UpdateConfig) -> bool:
+    return config.diagonal or any(
+        b is not None for b in (config.covar_min, config.covar_max, config.covar_min_relative)
+    )
+
+
+def update_unchecked(
+    mean: FloatArray,
+    covar: FloatArray,
+    samples: FloatArray,
+    costs: FloatArray,
+    basis: FloatArray | None,
+    config: UpdateConfig,
+    paths: PathState | None = None,
+) -> tuple[FloatArray, FloatArray, UpdateInfo]:
+    """:func:`update` without input validation (inputs assumed consistent and finite)."""
+    batch_ndim = mean.ndim - 2
+    episodic = config.episodic or costs.ndim == batch_ndim + 1
+    deviations = samples - mean[..., None, :, :]  # ε around the old mean
+
+    if episodic:
+        totals = costs if costs.ndim == batch_ndim + 1 else costs.sum(axis=-1)
+        probabilities = costs_to_probabilities(totals, config.weighting, config.eliteness)
+        weights = probabilities
+        time_weights = None
+        new_mean = mean + np.einsum("...k,...kmb->...mb", weights, deviations)
+        center = deviations
+        if config.covar_center == "new":
+            center = samples - new_mean[..., None, :, :]
+        raw_covar = weighted_covariance(weights, center)
+        bounded_steps = False
+    else:
+        to_go = cost_to_go(costs)
+        probabilities = costs_to_probabilities(
+            np.swapaxes(to_go, -1, -2), config.weighting, config.eliteness
+        )
+        probabilities = np.swapaxes(probabilities, -1, -2)  # (..., K, N)
+        n_steps = costs.shape[-1]
+        time_weights = linear_time_weights(n_steps)
+        weights = probabilities @ time_weights  # P̄_k (..., K)
+        steps = projected_steps(probabilities, deviations, covar, basis, config.projection)
+        if config.temporal == "activation" and basis is not None:
+            step = np.einsum("...mnb,nb->...mb", steps, activation_time_weights(basis))
+        else:
+            step = np.einsum("...mnb,n->...mb", steps, time_weights)
+        new_mean = mean + step
+        bounded_steps = (
+            config.covar_update == "adapt" and config.bound == "per_step" and _bound_needed(config)
+        )
+        if bounded_steps:
+            per_step = _bound(per_step_covariances(probabilities, deviations), config)
+            raw_covar = np.einsum("...mnbc,n->...mbc", per_step, time_weights)
+        else:
+            raw_covar = weighted_covariance(weights, deviations)
+
+    new_paths: PathState | None = None
+    if config.covar_update == "fixed":
+        new_covar = covar
+    elif config.covar_update == "decay":
+        new_covar = covar * config.decay**2
+    elif config.evolution_paths:
+        state = paths if paths is not None else PathState.initial(mean.shape[:-1], mean.shape[-1])
+        new_covar, new_paths = cumulate(state, covar, new_mean - mean, raw_covar, weights)
+        if _bound_needed(config):
+            new_covar = _bound(new_covar, config)
+    elif bounded_steps:
+        # The T-weighted average of matrices whose eigenvalues lie in [λ_min, λ_max] stays
+        # inside those bounds (Weyl), and an average of diagonal matrices is diagonal.
+        new_covar = raw_covar
+    else:
+        new_covar = _bound(raw_covar, config) if _bound_needed(config) else raw_covar
+
+    if config.covar_update == "adapt" and config.learning_rate < 1.0:
+        new_covar = (1.0 - config.learning_rate) * covar + config.learning_rate * new_covar
+    new_covar = symmetrize(new_covar)
+    return new_mean, new_covar, UpdateInfo(probabilities, weights, time_weights, new_paths)
+
+
+def validate_update_inputs(
+    mean: FloatArray,
+    covar: FloatArray,
+    samples: FloatArray,
+    costs: FloatArray,
+    basis: FloatArray | None,
+    config: UpdateConfig,
+    check_covar: bool = True,
+) -> None:
+    """Raise ``ValueError`` naming the first inconsistent argument (shapes, finiteness, SPD)."""
+    if mean.ndim < 2:
+        raise ValueError(f"mean must have shape (..., M, B), got {mean.shape}")
+    *batch, n_dims, n_params = mean.shape
+    batch_shape = tuple(batch)
+    if covar.shape != (*batch_shape, n_dims, n_params, n_params):
+        raise ValueError(
+            f"covar must have shape (..., M, B, B) = {(*batch_shape, n_dims, n_params, n_params)}"
+            f", got {covar.shape}"
+        )
+    if samples.ndim != mean.ndim + 1 or samples.shape[: len(batch_shape)] != batch_shape or (
+        samples.shape[-2:] != (n_dims, n_params)
+    ):
+        raise ValueError(
+            f"samples must have shape (..., K, M, B) = {(*batch_shape, 'K', n_dims, n_params)}, "
+            f"got {samples.shape}"
+        )
+    n_samples = samples.shape[-3]
+    if n_samples < 2:
+        raise ValueError(f"samples must hold K >= 2 samples, got K = {n_samples}")
+    if costs.ndim not in (len(batch_shape) + 1, len(batch_shape) + 2) or costs.shape[
+        : len(batch_shape) + 1
+    ] != (*batch_shape, n_samples):
+        raise ValueError(
+            f"costs must have shape (..., K) = {(*batch_shape, n_samples)} (episodic) or "
+            f"(..., K, N) = {(*batch_shape, n_samples, 'N')} (per time step), got {costs.shape}"
+        )
+    per_step = costs.ndim == len(batch_shape) + 2 and not config.episodic
+    if per_step and basis is not None and basis.shape != (costs.shape[-1], n_params):
+        raise ValueError(
+            f"basis must have shape (N, B) = {(costs.shape[-1], n_params)}, got {basis.shape}"
+        )
+    if per_step and basis is None and (
+        config.projection != "none" or config.temporal == "activation"
+    ):
+        raise ValueError(
+            "basis (N, B) is required for a per-time-step update with "
+            f"projection={config.projection!r} and temporal={config.temporal!r}; pass basis=, "
+            "or use projection='none', temporal='linear', or episodic costs"
+        )
+    require_finite("costs", costs)
+    require_finite("samples", samples)
+    require_finite("mean", mean)
+    if check_covar:
+        require_spd("covar", covar)
+
+
+def update(
+    mean: object,
+    covar: object,
+    samples: object,
+    costs: object,
+    basis: object | None = None,
+    config: UpdateConfig | None = None,
+    paths: PathState | None = None,
+) -> tuple[FloatArray, FloatArray, UpdateInfo]:
+    """One update of the search distribution by probability-weighted averaging.
+
+    Per-time-step (PI², PI²-CMA) when ``costs`` is (..., K, N), episodic (PI-BB, CEM) when it is
+    (..., K) or ``config.episodic``.  Returns ``(new_mean (..., M, B), new_covar (..., M, B, B),
+    info)``; ``info.probabilities`` holds P.  See the module docstring for shapes.
+    """
+    config = config if config is not None else UpdateConfig()
+    mean_a = as_float_array("mean", mean)
+    covar_a = as_float_array("covar", covar)
+    samples_a = as_float_array("samples", samples)
+    costs_a = as_float_array("costs", costs)
+    basis_a = None if basis is None else as_float_array("basis", basis)
+    validate_update_inputs(mean_a, covar_a, samples_a, costs_a, basis_a, config)
+    return update_unchecked(mean_a, covar_a, samples_a, costs_a, basis_a, config, paths)

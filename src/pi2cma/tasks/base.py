@@ -1,0 +1,48 @@
+"""What a task is: parameters in, per-time-step costs out (vectorised over any leading axes)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Protocol, runtime_checkable
+
+from ..core._validation import FloatArray
+
+
+@dataclass(frozen=True)
+class RolloutResult:
+    """The outcome of rolling out samples (..., K, M, B).
+
+    costs
+        (..., K, N) immediate costs per time step, terminal cost added to the last step.
+    record
+        Per-rollout quantities the runner keeps in the history, each (..., K, ...), e.g. the
+        T-ball ``landing`` (..., K, 2).  Keys are the names used in ``history.npz``.
+    """
+
+    costs: FloatArray
+    record: dict[str, FloatArray] = field(default_factory=dict)
+
+
+@runtime_checkable
+class Task(Protocol):
+    """A task turns policy parameters into costs; the context is never shown to the optimizer.
+
+    Attributes: ``name``; ``n_dims`` M; ``n_params`` B; ``n_steps`` N; ``basis`` (N, B), the
+    basis activations the PI² projection uses.
+    """
+
+    name: str
+    n_dims: int
+    n_params: int
+    n_steps: int
+
+    @property
+    def basis(self) -> FloatArray: ...
+
+    def initial_mean(self) -> FloatArray:
+        """θ_init, (M, B)."""
+        ...
+
+    def rollout(self, samples: FloatArray, context: Any) -> RolloutResult:
+        """Costs (..., K, N) of samples (..., K, M, B) under ``context`` (e.g. goal, ball height)."""
+        ...
