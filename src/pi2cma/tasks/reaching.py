@@ -1,0 +1,168 @@
+"""The 10-link planar reaching arm of Section 4.2 / Appendix B (ALGORITHM.md §11).
+
+Kinematic simulation: link m has length 0.6 × link m−1, total length 1, base at the origin;
+joint angles are relative (link m points at Σ_{j ≤ m} q_j); the arm starts stretched along +x at
+rest.  Accelerations come from the basis policy (eq 5) and are integrated with semi-implicit
+Euler (see :mod:`pi2cma.policies.basis`).
+
+Costs, per rollout, one entry per time step i = 0..N−1:
+
+* immediate (eq 4): r_i = 10⁻⁵ Σ_m (M + 1 − m) q̈²_i,m / Σ_m (M + 1 − m), not scaled by dt;
+* terminal (eq 3), added to the last step: φ = 10⁴ ‖x_N − g‖² + comfort(q_N), with comfort
+  ``"max"`` = max_m q_N,m (the paper's formula) or ``"max_abs"`` = max_m |q_N,m| (the author's
+  later code).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+
+from ..core._validation import FloatArray, as_float_array
+from ..policies.basis import BasisPolicy
+from .base import RolloutResult
+
+Comfort = Literal["max", "max_abs"]
+
+
+def link_lengths(n_links: int, ratio: float = 0.6, total: float = 1.0) -> FloatArray:
+    """l_m = ratio^{m−1} l_1 with Σ l_m = total: (M,) in m."""
+    lengths = ratio ** np.arange(n_links, dtype=np.float64)
+    return total * lengths / lengths.sum()
+
+
+def forward_kinematics(angles: FloatArray, lengths: FloatArray) -> FloatArray:
+    """Positions of the base, every joint and the end effector: (..., M) → (..., M + 1, 2)."""
+    absolute = np.cumsum(angles, axis=-1)
+    steps = lengths * np.stack([np.cos(absolute), np.sin(absolute)], axis=-1).swapaxes(-1, -2)
+    points = np.cumsum(steps, axis=-1).swapaxes(-1, -2)  # (..., M, 2)
+    base = np.zeros((*angles.shape[:-1], 1, 2))
+    return np.concatenate([base, points], axis=-2)
+
+
+def end_effector(angles: FloatArray, lengths: FloatArray) -> FloatArray:
+    """x of the end effector, (..., M) → (..., 2)."""
+    absolute = np.cumsum(angles, axis=-1)
+    return np.stack([np.cos(absolute) @ lengths, np.sin(absolute) @ lengths], axis=-1)
+
+
+@dataclass(frozen=True)
+class ReachingArm:
+    """Reaching for a 2-D goal with an M-link planar arm (Appendix B).
+
+    Parameters
+    ----------
+    n_joints
+        M (paper: 10).
+    link_ratio
+        Length of link m over link m − 1 (paper: 0.6).
+    policy
+        The acceleration policy (paper: B = 3 kernels, w = 0.05 s, 0.5 s at dt = 0.01 s).
+    comfort
+        ``"max"`` or ``"max_abs"``: the comfort term of eq 3.
+    distance_weight, acceleration_weight
+        10⁴ of eq 3 and 10⁻⁵ of eq 4.
+    """
+
+    n_joints: int = 10
+    link_ratio: float = 0.6
+    policy: BasisPolicy = field(default_factory=BasisPolicy)
+    comfort: Comfort = "max"
+    distance_weight: float = 1e4
+    acceleration_weight: float = 1e-5
+    name: str = "reaching"
+
+    def __post_init__(self) -> None:
+        if self.n_joints < 1:
+            raise ValueError(f"n_joints must be >= 1, got {self.n_joints!r}")
+        if not 0 < self.link_ratio:
+            raise ValueError(f"link_ratio must be > 0, got {self.link_ratio!r}")
+        if self.comfort not in ("max", "max_abs"):
+            raise ValueError(f"comfort must be 'max' or 'max_abs', got {self.comfort!r}")
+
+    @property
+    def n_dims(self) -> int:
+        return self.n_joints
+
+    @property
+    def n_params(self) -> int:
+        return self.policy.n_basis
+
+    @property
+    def n_steps(self) -> int:
+        return self.policy.n_steps
+
+    @property
+    def basis(self) -> FloatArray:
+        return self.policy.basis
+
+    @property
+    def lengths(self) -> FloatArray:
+        return link_lengths(self.n_joints, self.link_ratio)
+
+    @property
+    def joint_weights(self) -> FloatArray:
+        """(M + 1 − m) / Σ (M + 1 − m) of eq 4, (M,)."""
+        weights = np.arange(self.n_joints, 0, -1, dtype=np.float64)
+        return weights / weights.sum()
+
+    def initial_mean(self) -> FloatArray:
+        """θ_init = 0: the arm stays stretched and still, (M, B)."""
+        return np.zeros((self.n_dims, self.n_params))
+
+    def _check_samples(self, samples: Any) -> FloatArray:
+        array = as_float_array("samples", samples)
+        if array.ndim < 2 or array.shape[-2:] != (self.n_dims, self.n_params):
+            raise ValueError(
+                f"samples must have shape (..., M, B) = (..., {self.n_dims}, {self.n_params}), "
+                f"got {array.shape}"
+            )
+        return array
+
+    def _check_goal(self, goal: Any) -> FloatArray:
+        array = as_float_array("context (goal)", goal)
+        if array.shape[-1:] != (2,):
+            raise ValueError(f"context (goal) must have shape (..., 2), got {array.shape}")
+        return array
+
+    def comfort_cost(self, final_angles: FloatArray) -> FloatArray:
+        """max q_N (or max |q_N|) over the joints: (..., M) → (...)."""
+        if self.comfort == "max_abs":
+            return np.abs(final_angles).max(axis=-1)
+        return final_angles.max(axis=-1)
+
+    def terminal_cost(self, final_angles: FloatArray, goal: FloatArray) -> FloatArray:
+        """φ of eq 3: (..., M) angles at t_N and goal (2,) or broadcastable (..., 2) → (...)."""
+        position = end_effector(final_angles, self.lengths)
+        distance2 = np.sum((position - goal) ** 2, axis=-1)
+        return self.distance_weight * distance2 + self.comfort_cost(final_angles)
+
+    def rollout(self, samples: Any, context: Any) -> RolloutResult:
+        """Per-time-step costs (..., K, N) of samples (..., K, M, B) reaching for goal ``context``.
+
+        ``context`` is the goal, (2,), or (..., 2) broadcastable against the samples' leading
+        axes without K (one goal per session).
+        """
+        params = self._check_samples(samples)
+        goal = self._check_goal(context)
+        if goal.ndim > 1:
+            goal = goal[..., None, :]  # one goal per session, shared by its K rollouts
+        accelerations = params @ self.basis.T  # (..., K, M, N)
+        immediate = self.acceleration_weight * np.einsum(
+            "...mn,m->...n", accelerations**2, self.joint_weights
+        )
+        final_angles = params @ self.policy.final_position_gain  # (..., K, M)
+        immediate[..., -1] += self.terminal_cost(final_angles, goal)
+        return RolloutResult(costs=immediate)
+
+    def joint_trajectories(self, params: Any) -> FloatArray:
+        """q over time from rest: (..., M, B) → (..., N + 1, M) in rad."""
+        array = as_float_array("params", params)
+        _, position = self.policy.integrate(self.policy.accelerations(array))
+        return np.swapaxes(position, -1, -2)
+
+    def arm_postures(self, params: Any) -> FloatArray:
+        """Joint positions over time: (..., M, B) → (..., N + 1, M + 1, 2) in m."""
+        return forward_kinematics(self.joint_trajectories(params), self.lengths)
