@@ -48,9 +48,13 @@ class History:
         """Store ``value`` ((S, ...) if per_session else (...)) at update ``update``."""
         value = np.asarray(value)
         if key not in self.arrays:
-            shape = (self.n_sessions, self.n_updates, *value.shape[1:]) if per_session else (
-                self.n_updates,
-                *value.shape,
+            shape = (
+                (self.n_sessions, self.n_updates, *value.shape[1:])
+                if per_session
+                else (
+                    self.n_updates,
+                    *value.shape,
+                )
             )
             self.arrays[key] = np.full(shape, np.nan, dtype=np.result_type(value, np.float64))
         if per_session:
@@ -98,9 +102,7 @@ def run_sessions(
     ``eval_<key>`` (S, U, ...) for the evaluation rollout's record.
     """
     if n_sessions < 1 or n_updates < 1:
-        raise ValueError(
-            f"n_sessions and n_updates must be >= 1, got {n_sessions} and {n_updates}"
-        )
+        raise ValueError(f"n_sessions and n_updates must be >= 1, got {n_sessions} and {n_updates}")
     mean = np.broadcast_to(task.initial_mean(), (n_sessions, task.n_dims, task.n_params)).copy()
     optimizer = make_optimizer(mean, session_seeds(seed, n_sessions))
     history = History(n_sessions, n_updates)

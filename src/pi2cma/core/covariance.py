@@ -27,7 +27,7 @@ def bound_covar_eigh(
     if covar_min is None and covar_max is None and covar_min_relative is None:
         return covar
     eigenvalues, eigenvectors = np.linalg.eigh(symmetrize(covar))
-    floor = np.full(eigenvalues.shape[:-1] + (1,), -np.inf)
+    floor = np.full((*eigenvalues.shape[:-1], 1), -np.inf)
     if covar_min is not None:
         floor = np.maximum(floor, covar_min)
     if covar_min_relative is not None:

@@ -24,7 +24,9 @@ from .update import UpdateInfo, update_unchecked, validate_update_inputs
 RngLike = int | np.random.Generator | np.random.SeedSequence | None
 
 
-def make_generators(rng: RngLike | Sequence[RngLike], n_sessions: int | None) -> list[np.random.Generator]:
+def make_generators(
+    rng: RngLike | Sequence[RngLike], n_sessions: int | None
+) -> list[np.random.Generator]:
     """One Generator per session.
 
     A single seed for a batch of S sessions is split with ``SeedSequence.spawn(S)``; a sequence
@@ -52,7 +54,9 @@ def _one_generator(rng: Any) -> np.random.Generator:
     raise TypeError(f"rng must be an int seed, a SeedSequence or a numpy Generator, got {rng!r}")
 
 
-def initial_covariance(covar: Any, batch_shape: tuple[int, ...], n_dims: int, n_params: int) -> FloatArray:
+def initial_covariance(
+    covar: Any, batch_shape: tuple[int, ...], n_dims: int, n_params: int
+) -> FloatArray:
     """Expand ``covar`` (scalar λ, (M,) per dimension, (M, B, B) or (..., M, B, B)) to (..., M, B, B)."""
     array = as_float_array("covar", covar)
     eye = np.eye(n_params)
@@ -60,7 +64,10 @@ def initial_covariance(covar: Any, batch_shape: tuple[int, ...], n_dims: int, n_
         full = float(array) * np.broadcast_to(eye, (n_dims, n_params, n_params))
     elif array.shape == (n_dims,):
         full = array[:, None, None] * eye
-    elif array.shape[-3:] == (n_dims, n_params, n_params) and array.ndim in (3, 3 + len(batch_shape)):
+    elif array.shape[-3:] == (n_dims, n_params, n_params) and array.ndim in (
+        3,
+        3 + len(batch_shape),
+    ):
         full = array
     else:
         raise ValueError(
@@ -161,7 +168,9 @@ class Optimizer:
         if basis is not None:
             basis_a = as_float_array("basis", basis)
             if basis_a.ndim != 2 or basis_a.shape[1] != n_params:
-                raise ValueError(f"basis must have shape (N, B) with B = {n_params}, got {basis_a.shape}")
+                raise ValueError(
+                    f"basis must have shape (N, B) with B = {n_params}, got {basis_a.shape}"
+                )
             require_finite("basis", basis_a)
             self._basis = basis_a.copy()
         self._n_samples = int(n_samples)
@@ -244,7 +253,13 @@ class Optimizer:
         samples_a = as_float_array("samples", samples)
         costs_a = as_float_array("costs", costs)
         validate_update_inputs(
-            self._mean, self._covar, samples_a, costs_a, self._basis, self._config, check_covar=False
+            self._mean,
+            self._covar,
+            samples_a,
+            costs_a,
+            self._basis,
+            self._config,
+            check_covar=False,
         )
         if samples_a.shape[-3] != self._n_samples:
             raise ValueError(
@@ -334,7 +349,9 @@ class PI2(Optimizer):
 
     preset = "pi2"
 
-    def __init__(self, mean: Any, covar: Any = 1.0, *, covar_update: CovarUpdate = "fixed", **options: Any) -> None:
+    def __init__(
+        self, mean: Any, covar: Any = 1.0, *, covar_update: CovarUpdate = "fixed", **options: Any
+    ) -> None:
         super().__init__(mean, covar, covar_update=covar_update, **options)
 
 
@@ -343,7 +360,9 @@ class PIBB(Optimizer):
 
     preset = "pibb"
 
-    def __init__(self, mean: Any, covar: Any = 1.0, *, episodic: bool = True, **options: Any) -> None:
+    def __init__(
+        self, mean: Any, covar: Any = 1.0, *, episodic: bool = True, **options: Any
+    ) -> None:
         super().__init__(mean, covar, episodic=episodic, **options)
 
 
@@ -363,5 +382,10 @@ class CEM(Optimizer):
         **options: Any,
     ) -> None:
         super().__init__(
-            mean, covar, episodic=episodic, weighting=weighting, covar_center=covar_center, **options
+            mean,
+            covar,
+            episodic=episodic,
+            weighting=weighting,
+            covar_center=covar_center,
+            **options,
         )

@@ -50,7 +50,9 @@ class PathConstants:
         d_sigma = 1.0 + 2.0 * np.maximum(0.0, np.sqrt((mu_eff - 1.0) / (n + 1.0)) - 1.0) + c_sigma
         c_c = (4.0 + mu_eff / n) / (n + 4.0 + 2.0 * mu_eff / n)  # eq (56)
         c_1 = 2.0 / ((n + 1.3) ** 2 + mu_eff)  # eq (57)
-        c_mu = np.minimum(1.0 - c_1, 2.0 * (mu_eff - 2.0 + 1.0 / mu_eff) / ((n + 2.0) ** 2 + mu_eff))
+        c_mu = np.minimum(
+            1.0 - c_1, 2.0 * (mu_eff - 2.0 + 1.0 / mu_eff) / ((n + 2.0) ** 2 + mu_eff)
+        )
         chi_n = np.sqrt(n) * (1.0 - 1.0 / (4.0 * n) + 1.0 / (21.0 * n * n))
         return cls(c_sigma, d_sigma, c_c, c_1, c_mu, float(chi_n))
 
@@ -105,9 +107,9 @@ def cumulate(
     generation = state.generation + 1
     # h_σ (tutorial, below eq (45))
     threshold = (1.4 + 2.0 / (n + 1.0)) * constants.chi_n
-    h_sigma = (
-        norm_sigma / np.sqrt(1.0 - (1.0 - c_sigma) ** (2 * generation)) < threshold
-    ).astype(float)
+    h_sigma = (norm_sigma / np.sqrt(1.0 - (1.0 - c_sigma) ** (2 * generation)) < threshold).astype(
+        float
+    )
     # eq (45)
     path_c = (1.0 - c_c[..., None]) * state.path_c + (
         h_sigma * np.sqrt(c_c * (2.0 - c_c) * mu_eff_m)

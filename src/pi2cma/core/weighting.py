@@ -40,7 +40,7 @@ def pi2_probabilities(costs: FloatArray, eliteness: float) -> FloatArray:
 
 def rank_weights(n_samples: int, n_elites: int, method: str) -> FloatArray:
     """Weights of the j-th best sample (j = 1..K): CMA-ES log ranks or CEM's 1/μ, shape (K,)."""
-    mu = int(min(max(1, round(n_elites)), n_samples))
+    mu = int(min(max(1, n_elites), n_samples))
     weights = np.zeros(n_samples)
     if method == "cma-es":
         ranks = np.arange(1, mu + 1)
@@ -62,7 +62,9 @@ def rank_probabilities(costs: FloatArray, n_elites: float, method: str) -> Float
     return probabilities
 
 
-def costs_to_probabilities(costs: FloatArray, weighting: str, eliteness: float | None) -> FloatArray:
+def costs_to_probabilities(
+    costs: FloatArray, weighting: str, eliteness: float | None
+) -> FloatArray:
     """Dispatch on ``weighting`` (``"pi2"``, ``"cma-es"``, ``"cem"``); ``costs``: (..., K)."""
     h = default_eliteness(weighting, costs.shape[-1]) if eliteness is None else float(eliteness)
     if weighting == "pi2":

@@ -48,7 +48,7 @@ class BasisPolicy:
     @property
     def n_steps(self) -> int:
         """N = duration / dt (rounded)."""
-        return int(round(self.duration / self.dt))
+        return round(self.duration / self.dt)
 
     @property
     def times(self) -> FloatArray:
@@ -80,7 +80,9 @@ class BasisPolicy:
         velocity = np.cumsum(accelerations, axis=-1) * self.dt
         position = np.cumsum(velocity, axis=-1) * self.dt
         zeros = np.zeros((*accelerations.shape[:-1], 1))
-        return np.concatenate([zeros, velocity], axis=-1), np.concatenate([zeros, position], axis=-1)
+        return np.concatenate([zeros, velocity], axis=-1), np.concatenate(
+            [zeros, position], axis=-1
+        )
 
     def final_positions(self, params: FloatArray) -> FloatArray:
         """q_N of parameters (..., B) → (...), without building the trajectory."""
