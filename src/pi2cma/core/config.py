@@ -133,6 +133,7 @@ class UpdateConfig:
         unknown = sorted(set(values) - known)
         if unknown:
             raise ValueError(
-                f"unknown update option(s) {', '.join(unknown)}; allowed: {', '.join(sorted(known))}"
+                f"unknown update option(s) {', '.join(unknown)}; "
+                f"allowed: {', '.join(sorted(known))}"
             )
         return cls(**values)

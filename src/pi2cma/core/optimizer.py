@@ -42,7 +42,12 @@ def make_generators(
         return [_one_generator(rng)]
     if isinstance(rng, np.random.Generator):
         raise ValueError("rng for a batch of sessions must be a seed or a sequence of generators")
-    sequence = rng if isinstance(rng, np.random.SeedSequence) else np.random.SeedSequence(rng)
+    if isinstance(rng, np.random.SeedSequence):
+        sequence = rng
+    elif rng is None or isinstance(rng, (int, np.integer)):
+        sequence = np.random.SeedSequence(None if rng is None else int(rng))
+    else:
+        raise TypeError(f"rng must be an int seed, a SeedSequence or a sequence, got {rng!r}")
     return [np.random.default_rng(child) for child in sequence.spawn(count)]
 
 
@@ -57,7 +62,8 @@ def _one_generator(rng: Any) -> np.random.Generator:
 def initial_covariance(
     covar: Any, batch_shape: tuple[int, ...], n_dims: int, n_params: int
 ) -> FloatArray:
-    """Expand ``covar`` (scalar λ, (M,) per dimension, (M, B, B) or (..., M, B, B)) to (..., M, B, B)."""
+    """Expand ``covar`` — scalar λ, (M,) per dimension, (M, B, B) or (..., M, B, B) — to
+    (..., M, B, B)."""
     array = as_float_array("covar", covar)
     eye = np.eye(n_params)
     if array.ndim == 0:
@@ -276,7 +282,7 @@ class Optimizer:
     # ------------------------------------------------------------------ state
     @property
     def state(self) -> dict[str, Any]:
-        """The complete state (arrays copied, RNG states included): ``from_state`` round-trips it."""
+        """The complete state (arrays copied, RNG states included); ``from_state`` inverts it."""
         paths = None
         if self._paths is not None:
             paths = {

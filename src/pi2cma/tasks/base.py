@@ -44,5 +44,5 @@ class Task(Protocol):
         ...
 
     def rollout(self, samples: FloatArray, context: Any) -> RolloutResult:
-        """Costs (..., K, N) of samples (..., K, M, B) under ``context`` (e.g. goal, ball height)."""
+        """Costs (..., K, N) of samples (..., K, M, B) under ``context`` (goal, ball height)."""
         ...

@@ -76,7 +76,8 @@ class Schedule:
     def __post_init__(self) -> None:
         if len(self.starts) != len(self.pieces) or not self.starts:
             raise ValueError("a schedule needs one start update per piece, and at least one piece")
-        if self.starts[0] != 0 or any(b <= a for a, b in zip(self.starts, self.starts[1:], strict=False)):
+        increasing = all(b > a for a, b in zip(self.starts, self.starts[1:], strict=False))
+        if self.starts[0] != 0 or not increasing:
             raise ValueError(f"schedule starts must begin at 0 and increase, got {self.starts}")
 
     def __call__(self, update: int) -> FloatArray:
