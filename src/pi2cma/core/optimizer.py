@@ -67,7 +67,7 @@ def initial_covariance(
     array = as_float_array("covar", covar)
     eye = np.eye(n_params)
     if array.ndim == 0:
-        full = float(array) * np.broadcast_to(eye, (n_dims, n_params, n_params))
+        full: FloatArray = float(array) * np.broadcast_to(eye, (n_dims, n_params, n_params))
     elif array.shape == (n_dims,):
         full = array[:, None, None] * eye
     elif array.shape[-3:] == (n_dims, n_params, n_params) and array.ndim in (
