@@ -26,7 +26,8 @@ OptimizerFactory = Callable[[FloatArray, Sequence[np.random.SeedSequence]], Opti
 class ContextSchedule(Protocol):
     """Anything with a history ``key`` that maps an update number to the task's context."""
 
-    key: str
+    @property
+    def key(self) -> str: ...
 
     def __call__(self, update: int) -> Any: ...
 

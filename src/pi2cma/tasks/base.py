@@ -31,10 +31,17 @@ class Task(Protocol):
     basis activations the PI² projection uses.
     """
 
-    name: str
-    n_dims: int
-    n_params: int
-    n_steps: int
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def n_dims(self) -> int: ...
+
+    @property
+    def n_params(self) -> int: ...
+
+    @property
+    def n_steps(self) -> int: ...
 
     @property
     def basis(self) -> FloatArray: ...

@@ -1,0 +1,314 @@
+"""Experiment configurations: task × schedule × optimizer × protocol, validated up front.
+
+A configuration is a TOML document with the tables ``[experiment]`` (name, sessions, updates,
+seed), ``[task]`` (``kind`` + the task's keywords), ``[schedule]`` (``kind`` + its values) and
+``[optimizer]`` (``preset`` + the optimizer's keywords).  Every key is checked before anything
+runs; errors are :class:`ConfigError` with the table, the key, the bad value and what is allowed.
+Named presets (``paper``, ``literal``) are the TOML files shipped in ``experiments/configs``.
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..core._validation import FloatArray
+from ..core.optimizer import CEM, PI2, PI2CMA, PIBB, Optimizer
+from ..runner import ContextSchedule
+from ..tasks.base import Task
+from .toml_io import ConfigError, read_toml
+
+OPTIMIZER_PRESETS: dict[str, type[Optimizer]] = {
+    "pi2cma": PI2CMA,
+    "pi2": PI2,
+    "pibb": PIBB,
+    "cem": CEM,
+}
+SCHEDULE_KINDS = ("paper", "constant", "switch", "pieces")
+TABLES = ("experiment", "task", "schedule", "optimizer")
+EXPERIMENT_KEYS = {"name": str, "sessions": int, "updates": int, "seed": int}
+
+
+def _optimizer_class(preset: str) -> type[Any]:
+    if preset == "cmaes":
+        try:
+            from ..core.cmaes import CMAES
+        except ImportError as error:  # pragma: no cover - CMAES ships with the package
+            raise ConfigError("optimizer.preset = 'cmaes' is not available") from error
+        return CMAES
+    if preset not in OPTIMIZER_PRESETS:
+        allowed = ", ".join(repr(p) for p in (*OPTIMIZER_PRESETS, "cmaes"))
+        raise ConfigError(f"optimizer.preset must be one of {allowed}, got {preset!r}")
+    return OPTIMIZER_PRESETS[preset]
+
+
+def _keywords(callable_: Any, skip: tuple[str, ...]) -> dict[str, inspect.Parameter]:
+    parameters = dict(inspect.signature(callable_).parameters)
+    return {
+        name: p
+        for name, p in parameters.items()
+        if name not in skip and p.kind not in (p.VAR_KEYWORD, p.VAR_POSITIONAL)
+    }
+
+
+def _optimizer_keywords(cls: type[Any]) -> dict[str, inspect.Parameter]:
+    keywords = _keywords(cls.__init__, ("self", "mean", "basis", "rng"))
+    if cls is not Optimizer and issubclass(cls, Optimizer):
+        keywords = {**_keywords(Optimizer.__init__, ("self", "mean", "basis", "rng")), **keywords}
+    return keywords
+
+
+def _check_unknown(table: str, values: dict[str, Any], allowed: set[str]) -> None:
+    unknown = sorted(set(values) - allowed)
+    if unknown:
+        raise ConfigError(
+            f"unknown key {table}.{unknown[0]} = {values[unknown[0]]!r}; "
+            f"allowed keys: {', '.join(sorted(allowed))}"
+        )
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """A validated configuration; ``to_dict()`` is the fully resolved TOML document."""
+
+    experiment: dict[str, Any]
+    task: dict[str, Any]
+    schedule: dict[str, Any]
+    optimizer: dict[str, Any]
+
+    @property
+    def name(self) -> str:
+        return str(self.experiment["name"])
+
+    @property
+    def sessions(self) -> int:
+        return int(self.experiment["sessions"])
+
+    @property
+    def updates(self) -> int:
+        return int(self.experiment["updates"])
+
+    @property
+    def seed(self) -> int:
+        return int(self.experiment["seed"])
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "experiment": dict(self.experiment),
+            "task": dict(self.task),
+            "schedule": dict(self.schedule),
+            "optimizer": dict(self.optimizer),
+        }
+
+    def with_overrides(self, **experiment: Any) -> ExperimentConfig:
+        """A copy with some ``[experiment]`` values replaced (None = keep)."""
+        values = dict(self.experiment)
+        values.update({k: v for k, v in experiment.items() if v is not None})
+        return parse_config(
+            {"experiment": values, "task": self.task, "schedule": self.schedule,
+             "optimizer": self.optimizer}
+        )
+
+    # -------------------------------------------------------------- builders
+    def build_task(self) -> Task:
+        return build_task(self.task)
+
+    def build_schedule(self) -> ContextSchedule:
+        return build_schedule(self.schedule)
+
+    def optimizer_factory(self, task: Task) -> Any:
+        """``make_optimizer(mean (S, M, B), seeds)`` for :func:`pi2cma.runner.run_sessions`."""
+        options = dict(self.optimizer)
+        cls = _optimizer_class(str(options.pop("preset")))
+        accepts_basis = "basis" in inspect.signature(cls.__init__).parameters or issubclass(
+            cls, Optimizer
+        )
+
+        def make(mean: FloatArray, seeds: Any) -> Any:
+            extra = {"basis": task.basis} if accepts_basis else {}
+            return cls(mean, rng=seeds, **extra, **options)
+
+        return make
+
+
+def _check_experiment(values: dict[str, Any]) -> dict[str, Any]:
+    _check_unknown("experiment", values, set(EXPERIMENT_KEYS))
+    resolved = {"name": "experiment", "sessions": 10, "updates": 100, "seed": 0, **values}
+    for key, kind in EXPERIMENT_KEYS.items():
+        value = resolved[key]
+        if kind is int and (isinstance(value, bool) or not isinstance(value, int)):
+            raise ConfigError(f"experiment.{key} must be an integer, got {value!r}")
+        if kind is str and not isinstance(value, str):
+            raise ConfigError(f"experiment.{key} must be a string, got {value!r}")
+    for key in ("sessions", "updates"):
+        if resolved[key] < 1:
+            raise ConfigError(f"experiment.{key} must be >= 1, got {resolved[key]!r}")
+    if resolved["seed"] < 0:
+        raise ConfigError(f"experiment.seed must be >= 0, got {resolved['seed']!r}")
+    return resolved
+
+
+def _check_optimizer(values: dict[str, Any]) -> dict[str, Any]:
+    if "preset" not in values:
+        raise ConfigError("optimizer.preset is missing; e.g. preset = 'pi2cma'")
+    cls = _optimizer_class(str(values["preset"]))
+    keywords = _optimizer_keywords(cls)
+    _check_unknown("optimizer", values, {"preset", *keywords})
+    resolved: dict[str, Any] = {"preset": values["preset"]}
+    for name, parameter in keywords.items():
+        if name in values:
+            resolved[name] = values[name]
+        elif parameter.default is not inspect.Parameter.empty:
+            resolved[name] = parameter.default
+    return resolved
+
+
+#: Tasks whose modules import heavy packages (MuJoCo) or are optional: (module, class).
+LAZY_TASKS = {
+    "viapoint": ("pi2cma.tasks.viapoint", "ViaPoint"),
+    "tball": ("pi2cma.tasks.tball", "TBall"),
+}
+
+
+def _lazy(module: str, name: str) -> Any:
+    try:
+        return getattr(importlib.import_module(module), name)
+    except ImportError as error:
+        raise ConfigError(
+            f"{module}.{name} needs an optional dependency that is not installed ({error}); "
+            "install the matching extra, e.g. pip install 'pi2cma[mujoco]'"
+        ) from error
+
+
+def build_task(values: dict[str, Any]) -> Task:
+    """Build the task of a ``[task]`` table (``kind`` = reaching | viapoint | tball)."""
+    options = dict(values)
+    kind = options.pop("kind", None)
+    if kind == "reaching":
+        from ..policies.basis import BasisPolicy
+        from ..tasks.reaching import ReachingArm
+
+        policy_keys = {"duration", "dt", "n_basis", "width"}
+        policy = BasisPolicy(**{k: options.pop(k) for k in policy_keys & set(options)})
+        return ReachingArm(policy=policy, **options)
+    if kind in LAZY_TASKS:
+        task: Task = _lazy(*LAZY_TASKS[str(kind)])(**options)
+        return task
+    raise ConfigError(f"task.kind must be one of 'reaching', 'viapoint', 'tball', got {kind!r}")
+
+
+def _task_keywords(kind: str) -> set[str]:
+    if kind == "reaching":
+        from ..tasks.reaching import ReachingArm
+
+        return set(_keywords(ReachingArm, ("policy", "name"))) | {
+            "duration",
+            "dt",
+            "n_basis",
+            "width",
+        }
+    return set()
+
+
+def build_schedule(values: dict[str, Any]) -> ContextSchedule:
+    """Build the schedule of a ``[schedule]`` table."""
+    from ..tasks import schedules
+
+    kind = values.get("kind")
+    key = str(values.get("key", "goal"))
+    if kind == "paper":
+        return schedules.paper_reaching_schedule()
+    if kind == "constant":
+        return schedules.constant(values["value"], key=key)
+    if kind == "switch":
+        return schedules.switch(values["before"], values["after"], int(values["at"]), key=key)
+    if kind == "pieces":
+        return schedules.Schedule.from_dict(values)
+    if kind == "tball":
+        schedule: ContextSchedule = _lazy("pi2cma.tasks.tball", "paper_ball_schedule")()
+        return schedule
+    allowed = ", ".join(repr(k) for k in (*SCHEDULE_KINDS, "tball"))
+    raise ConfigError(f"schedule.kind must be one of {allowed}, got {kind!r}")
+
+
+SCHEDULE_KEYS = {
+    "paper": {"kind"},
+    "tball": {"kind"},
+    "constant": {"kind", "value", "key"},
+    "switch": {"kind", "before", "after", "at", "key"},
+    "pieces": {"kind", "key", "starts", "pieces"},
+}
+
+
+def parse_config(document: dict[str, Any]) -> ExperimentConfig:
+    """Validate a configuration document and fill in every default."""
+    _check_unknown("config", {k: None for k in document}, set(TABLES))
+    for table in TABLES:
+        if table not in document:
+            raise ConfigError(f"config is missing the [{table}] table")
+        if not isinstance(document[table], dict):
+            raise ConfigError(f"[{table}] must be a table, got {document[table]!r}")
+    experiment = _check_experiment(document["experiment"])
+    task = dict(document["task"])
+    if task.get("kind") == "reaching":
+        _check_unknown("task", task, {"kind"} | _task_keywords("reaching"))
+    schedule = dict(document["schedule"])
+    kind = schedule.get("kind")
+    if kind not in SCHEDULE_KEYS:
+        allowed = ", ".join(repr(k) for k in SCHEDULE_KEYS)
+        raise ConfigError(f"schedule.kind must be one of {allowed}, got {kind!r}")
+    _check_unknown("schedule", schedule, SCHEDULE_KEYS[str(kind)])
+    missing = sorted(SCHEDULE_KEYS[str(kind)] - {"key"} - set(schedule))
+    if missing:
+        raise ConfigError(f"schedule.{missing[0]} is missing for schedule.kind = {kind!r}")
+    optimizer = _check_optimizer(dict(document["optimizer"]))
+    config = ExperimentConfig(experiment, task, schedule, optimizer)
+    _try_build(config)
+    return config
+
+
+def _try_build(config: ExperimentConfig) -> None:
+    """Build everything once so that bad values fail before any work, naming the table."""
+    try:
+        task = config.build_task()
+    except (TypeError, ValueError) as error:
+        raise ConfigError(f"[task]: {error}") from error
+    try:
+        config.build_schedule()(0)
+    except (TypeError, ValueError, KeyError) as error:
+        raise ConfigError(f"[schedule]: {error}") from error
+    try:
+        mean = np.broadcast_to(task.initial_mean(), (1, task.n_dims, task.n_params)).copy()
+        config.optimizer_factory(task)(mean, np.random.SeedSequence(0).spawn(1))
+    except (TypeError, ValueError) as error:
+        raise ConfigError(f"[optimizer]: {error}") from error
+
+
+def preset_path(name: str) -> Path:
+    """The shipped TOML file of a named configuration, e.g. ``reaching_paper``."""
+    file = resources.files("pi2cma.experiments").joinpath("configs", f"{name}.toml")
+    path = Path(str(file))
+    if not path.is_file():
+        available = sorted(p.stem for p in path.parent.glob("*.toml"))
+        raise ConfigError(f"no configuration named {name!r}; available: {', '.join(available)}")
+    return path
+
+
+def load_config(source: str | Path, experiment: str | None = None) -> ExperimentConfig:
+    """Load a configuration from a file path, or a preset name (``paper``, ``literal``) of
+    ``experiment`` (e.g. ``reaching`` → ``reaching_paper.toml``)."""
+    path = Path(source)
+    if not path.suffix and experiment is not None and not path.exists():
+        path = preset_path(f"{experiment}_{source}")
+    config = parse_config(read_toml(path))
+    if experiment is not None and config.name != experiment:
+        raise ConfigError(
+            f"experiment.name must be {experiment!r} for this command, got {config.name!r}"
+        )
+    return config

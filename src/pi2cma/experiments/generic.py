@@ -1,0 +1,41 @@
+"""Any task × optimizer × schedule: run the sessions and write config, history and summary."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..runner import run_sessions
+from .config import ExperimentConfig
+from .outputs import write_config, write_history, write_summary
+
+
+def run_generic(config: ExperimentConfig, out: str | Path, progress: bool = True) -> Path:
+    """Run ``config`` and write ``OUT/<name>/`` with a summary of the learning curve."""
+    task = config.build_task()
+    out_dir = Path(out) / config.name
+    out_dir.mkdir(parents=True, exist_ok=True)
+    write_config(out_dir, config, header="Resolved configuration; rerun: pi2cma run --config THIS")
+    history = run_sessions(
+        task,
+        config.optimizer_factory(task),
+        config.build_schedule(),
+        config.sessions,
+        config.updates,
+        seed=config.seed,
+        progress=progress,
+    )
+    write_history(out_dir, history)
+    cost = history["cost"]
+    write_summary(
+        out_dir,
+        {
+            "experiment": config.name,
+            "initial_cost": {"mean": float(cost[:, 0].mean()), "std": float(cost[:, 0].std())},
+            "final_cost": {"mean": float(cost[:, -1].mean()), "std": float(cost[:, -1].std())},
+            "final_exploration": float(np.mean(history["exploration"][:, -1].sum(axis=-1))),
+            "claims": [],
+        },
+    )
+    return out_dir

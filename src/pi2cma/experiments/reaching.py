@@ -1,0 +1,73 @@
+"""The reaching experiment of Sections 4.2 and 5 (Figures 5–8), from configuration to files."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..analysis.claims import reaching_claims, summarize
+from ..runner import run_sessions
+from ..tasks.reaching import ReachingArm
+from .config import ExperimentConfig
+from .outputs import write_config, write_history, write_summary
+
+
+def sensitivity_for(task: ReachingArm) -> Any:
+    """Section 5.1's sensitivity analysis over the paper's target and a grid of targets."""
+    from ..analysis.sensitivity import reachable_targets, sensitivity
+
+    targets = np.vstack([np.array([[0.0, 0.5]]), reachable_targets(task)])
+    return sensitivity(task, targets)
+
+
+def reaching_summary(
+    history: dict[str, np.ndarray], task: ReachingArm, config: ExperimentConfig, result: Any
+) -> dict[str, Any]:
+    from ..analysis.sensitivity import sensitivity_order
+
+    covar_min = config.optimizer.get("covar_min") or float(config.optimizer.get("covar", 0.1))
+    claims = reaching_claims(history, task, float(covar_min), bool(sensitivity_order(result)))
+    summary = summarize(claims)
+    summary["experiment"] = config.name
+    summary["sessions"] = config.sessions
+    summary["updates"] = config.updates
+    summary["seed"] = config.seed
+    return summary
+
+
+def draw_reaching(
+    out_dir: Path, history: dict[str, np.ndarray], task: ReachingArm, result: Any
+) -> list[Path]:
+    from ..plots.reaching import plot_reaching
+
+    return plot_reaching(history, task, out_dir, sensitivity=result)
+
+
+def run_reaching(
+    config: ExperimentConfig, out: str | Path, progress: bool = True, figures: bool = True
+) -> Path:
+    """Run the configured sessions and write ``OUT/reaching/`` (config, history, summary,
+    figures).  Returns the result folder."""
+    task = config.build_task()
+    if not isinstance(task, ReachingArm):
+        raise TypeError(f"the reaching experiment needs task.kind = 'reaching', got {task!r}")
+    out_dir = Path(out) / config.name
+    out_dir.mkdir(parents=True, exist_ok=True)
+    write_config(out_dir, config, header="Resolved configuration; rerun: pi2cma run --config THIS")
+    history = run_sessions(
+        task,
+        config.optimizer_factory(task),
+        config.build_schedule(),
+        config.sessions,
+        config.updates,
+        seed=config.seed,
+        progress=progress,
+    )
+    write_history(out_dir, history)
+    result = sensitivity_for(task)
+    write_summary(out_dir, reaching_summary(history, task, config, result))
+    if figures:
+        draw_reaching(out_dir, history, task, result)
+    return out_dir

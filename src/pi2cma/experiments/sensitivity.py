@@ -1,0 +1,25 @@
+"""``pi2cma reproduce sensitivity``: Section 5.1 and Figure 8 on their own."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..tasks.reaching import ReachingArm
+from .outputs import write_summary
+from .reaching import sensitivity_for
+
+
+def run_sensitivity(out: str | Path) -> Path:
+    """Write ``OUT/sensitivity/`` with ``summary.json`` (per-joint differences) and Figure 8."""
+    from ..analysis.sensitivity import sensitivity_order
+    from ..plots.reaching import figure8
+
+    task = ReachingArm()
+    out_dir = Path(out) / "sensitivity"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    result = sensitivity_for(task)
+    summary = {"experiment": "sensitivity", **result.to_dict()}
+    summary["decreasing_proximal_to_distal"] = bool(sensitivity_order(result))
+    write_summary(out_dir, summary)
+    figure8(result, out_dir)
+    return out_dir
