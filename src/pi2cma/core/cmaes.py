@@ -1,0 +1,538 @@
+"""Full CMA-ES (Hansen, "The CMA Evolution Strategy: a tutorial", 2016) with the family's ask/tell.
+
+This is the ``CMAES`` preset of ALGORITHM.md §10: episodic rank-based recombination, cumulative
+step-size adaptation (p_σ, σ, d_σ), the rank-one update with p_c and h_σ, and the rank-μ update,
+with the tutorial's default constants (Table 1 / Appendix A, eqs (48)–(58)).  Equation numbers
+in the comments are those of the tutorial.
+
+Which parameters form one Gaussian
+-----------------------------------
+The family's mean is (M, B) (or (S, M, B) for S sessions).  With ``joint=True`` (the default)
+all M·B parameters are **one** Gaussian of dimension n = M·B, ordered as ``mean.reshape(-1)``
+(dimension-major) — the natural CMA-ES of black-box optimisation, and the one that agrees with
+pycma.  With ``joint=False`` each of the M policy dimensions is its own CMA-ES of dimension
+n = B (its own σ, C, p_σ, p_c), all ranked by the same rollout costs — the PI² family's "one
+Gaussian per dimension".  Internally the parameters are always D distributions of dimension n
+(D = 1, n = M·B or D = M, n = B); for M = 1 both choices coincide.
+
+Recombination weights
+---------------------
+``active=False`` (default): the classic positive log-rank weights w_i ∝ ln((λ+1)/2) − ln i for
+the μ = ⌊λ/2⌋ best (eq (49), negative ones set to zero) — pycma's ``CMA_active=False``.  For even
+λ this is ALGORITHM.md §3's ln(μ + ½) − ln i.  ``active=True``: the tutorial's default weights
+including negative ones for the λ − μ worst (eqs (49)–(53)) with the rescaling (46) — pycma's
+default ``CMA_active=True``.
+
+Differences from pycma 4.x (all deliberate: we follow the tutorial)
+--------------------------------------------------------------------
+pycma uses c_σ = (μ_eff + 2)/(n + μ_eff + 3), a different damping d_σ, a ``+ 1/4`` offset in
+c_μ, a squared-norm h_σ test, a bound on the change of log σ per iteration and a lazy
+eigendecomposition.  We use eqs (55)–(58) and h_σ as stated below eq (45), and decompose C at
+every update.  ``benchmarks/bench_cmaes_vs_pycma.py`` measures the effect (median evaluations
+within 15 %, see ``tests/test_cmaes.py``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ._validation import FloatArray, as_float_array, require_finite, require_positive, require_spd
+from .covariance import bound_covar, exploration_magnitude, symmetrize
+from .optimizer import RngLike, make_generators
+from .paths import PathConstants
+from .update import UpdateInfo
+
+
+def default_population_size(n: int) -> int:
+    """λ = 4 + ⌊3 ln n⌋ (eq (48))."""
+    if n < 1:
+        raise ValueError(f"n must be >= 1, got {n!r}")
+    return 4 + int(np.floor(3.0 * np.log(n)))
+
+
+def cmaes_weights(
+    n_samples: int, n: int, active: bool
+) -> tuple[FloatArray, float, PathConstants]:
+    """Recombination weights w_1..w_λ of the ranked samples, μ_eff and the constants.
+
+    Parameters
+    ----------
+    n_samples
+        λ (≥ 2).
+    n
+        Dimension of the Gaussian.
+    active
+        Include the negative weights of eq (53); otherwise they are zero.
+
+    Returns
+    -------
+    weights
+        (λ,), best first.  The positive ones sum to 1 (eq (53)); with ``active`` the negative
+        ones sum to −min(α_μ⁻, α_μeff⁻, α_posdef⁻).
+    mu_eff
+        (Σ w⁺)² / Σ (w⁺)² over the μ positive weights (eq (50) context).
+    constants
+        c_σ, d_σ, c_c, c_1, c_μ, E‖N(0, I)‖ (eqs (55)–(58)).
+    """
+    ranks = np.arange(1, n_samples + 1, dtype=np.float64)
+    raw = np.log((n_samples + 1) / 2.0) - np.log(ranks)  # eq (49)
+    positive = raw > 0
+    raw_pos = raw[positive]
+    mu_eff = float(raw_pos.sum() ** 2 / np.sum(raw_pos**2))
+    constants = PathConstants.default(n, np.asarray(mu_eff))  # eqs (55)–(58)
+    weights = np.where(positive, raw, 0.0) / raw_pos.sum()
+    negative = raw < 0
+    if active and np.any(negative):
+        raw_neg = raw[negative]
+        mu_eff_neg = float(raw_neg.sum() ** 2 / np.sum(raw_neg**2))
+        c_1, c_mu = float(constants.c_1), float(constants.c_mu)
+        alpha_mu = 1.0 + c_1 / c_mu  # eq (50)
+        alpha_mu_eff = 1.0 + 2.0 * mu_eff_neg / (mu_eff + 2.0)  # eq (51)
+        alpha_posdef = (1.0 - c_1 - c_mu) / (n * c_mu)  # eq (52)
+        scale = min(alpha_mu, alpha_mu_eff, alpha_posdef)
+        weights = np.where(negative, scale * raw / np.abs(raw_neg).sum(), weights)  # eq (53)
+    return weights, mu_eff, constants
+
+
+class CMAES:
+    """CMA-ES with ask/tell, batched over sessions (ALGORITHM.md §10; Hansen 2016).
+
+    Parameters
+    ----------
+    mean
+        Initial mean m, (M, B) — or (S, M, B) for S independent sessions updated in one
+        vectorised call.  A plain n-vector problem is ``mean.reshape(1, n)``.
+    covar
+        Initial exploration covariance σ₀² C₀: a scalar s² (s² I), an (M,) vector of
+        per-dimension variances, (M, B, B) blocks, or — with ``joint=True`` — a full
+        (M·B, M·B) matrix.  A leading S axis is allowed.
+    sigma
+        Initial step size σ₀; C₀ = covar / σ₀².  Default: σ₀² = trace(covar) / n, so that
+        ``covar=s**2`` gives σ₀ = s and C₀ = I as in the tutorial.  (The algorithm is
+        invariant to this split; it only matters for :attr:`sigma`.)
+    n_samples
+        λ, samples per update; default 4 + ⌊3 ln n⌋ (eq (48)).
+    active
+        Use the tutorial's negative weights for the worst λ − μ samples (pycma's default
+        ``CMA_active=True``); default False: positive log-rank weights only.
+    joint
+        One Gaussian over all M·B parameters (True, default) or one per policy dimension
+        (False); see the module docstring.
+    covar_min, covar_max
+        Optional bounds on the eigenvalues of the exploration covariance σ² C after each update
+        (like the rest of the family's boundcovar); C is rescaled so that σ is unchanged.
+        Off (None) by default — the textbook CMA-ES.
+    rng
+        Seed, ``SeedSequence`` or Generator (for S sessions: one seed, split by
+        ``SeedSequence.spawn``, or one per session).  Its state is part of :attr:`state`.
+
+    Notes
+    -----
+    ``tell`` accepts costs (K,) or per-time-step costs (K, N), which are summed (episodic).
+    Only the ranking of the costs matters.  Samples may be modified between ``ask`` and ``tell``
+    (y_k = (x_k − m) / σ is recomputed from them).
+    """
+
+    preset: ClassVar[str] = "cmaes"
+
+    def __init__(
+        self,
+        mean: Any,
+        covar: Any = 1.0,
+        *,
+        sigma: float | None = None,
+        n_samples: int | None = None,
+        active: bool = False,
+        joint: bool = True,
+        covar_min: float | None = None,
+        covar_max: float | None = None,
+        rng: RngLike | Sequence[RngLike] = None,
+    ) -> None:
+        mean_a = as_float_array("mean", mean)
+        if mean_a.ndim not in (2, 3):
+            raise ValueError(
+                f"mean must have shape (M, B) or (S, M, B) for S sessions, got {mean_a.shape}; "
+                "a single parameter vector of length n is mean.reshape(1, n)"
+            )
+        require_finite("mean", mean_a)
+        self._batch_shape: tuple[int, ...] = tuple(mean_a.shape[:-2])
+        n_dims, n_params = mean_a.shape[-2:]
+        self._joint = bool(joint)
+        self._active = bool(active)
+        self._n_dists: int
+        self._n: int
+        self._n_dists, self._n = (1, n_dims * n_params) if self._joint else (n_dims, n_params)
+        if n_samples is None:
+            n_samples = default_population_size(self._n)
+        if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)):
+            raise TypeError(f"n_samples must be an int >= 2, got {n_samples!r}")
+        if n_samples < 2:
+            raise ValueError(f"n_samples must be >= 2, got {n_samples}")
+        self._n_samples = int(n_samples)
+        _check_bounds(covar_min, covar_max)
+        self._covar_min = None if covar_min is None else float(covar_min)
+        self._covar_max = None if covar_max is None else float(covar_max)
+
+        self._mean = mean_a.copy()
+        full = self._initial_exploration(covar, n_dims, n_params)  # (..., D, n, n)
+        if sigma is None:
+            sigma_a = np.sqrt(np.trace(full, axis1=-2, axis2=-1) / self._n)  # (..., D)
+        else:
+            require_positive("sigma", float(sigma))
+            sigma_a = np.full((*self._batch_shape, self._n_dists), float(sigma))
+        self._sigma = sigma_a
+        self._c = symmetrize(full / (sigma_a**2)[..., None, None])
+        dist_shape = (*self._batch_shape, self._n_dists, self._n)
+        self._path_sigma = np.zeros(dist_shape)
+        self._path_c = np.zeros(dist_shape)
+        self._generation = 0
+        n_sessions = self._batch_shape[0] if self._batch_shape else None
+        self._generators = make_generators(rng, n_sessions)
+        self._setup_constants()
+        self._eigen: tuple[FloatArray, FloatArray] | None = None
+        self._last_info: UpdateInfo | None = None
+
+    def _setup_constants(self) -> None:
+        weights, mu_eff, constants = cmaes_weights(self._n_samples, self._n, self._active)
+        self._weights = weights
+        self._mu_eff = mu_eff
+        self._constants = constants
+
+    def _initial_exploration(self, covar: Any, n_dims: int, n_params: int) -> FloatArray:
+        """σ₀² C₀ as (..., D, n, n) from the accepted forms of ``covar``."""
+        array = as_float_array("covar", covar)
+        n_total = n_dims * n_params
+        batch = self._batch_shape
+        is_blocks = array.shape[-3:] == (n_dims, n_params, n_params) and array.ndim in (
+            3,
+            3 + len(batch),
+        )
+        is_full = (
+            self._joint
+            and not is_blocks
+            and array.ndim in (2, 2 + len(batch))
+            and array.shape[-2:] == (n_total, n_total)
+        )
+        if is_full:
+            full = np.array(np.broadcast_to(array, (*batch, n_total, n_total)), dtype=float)
+            full = full[..., None, :, :]
+        else:
+            if array.ndim == 0:
+                eye = np.broadcast_to(np.eye(n_params), (n_dims, n_params, n_params))
+                blocks = np.asarray(float(array) * eye, dtype=np.float64)
+            elif array.shape == (n_dims,):
+                blocks = np.asarray(array[:, None, None] * np.eye(n_params), dtype=np.float64)
+            elif is_blocks:
+                blocks = np.asarray(array, dtype=np.float64)
+            else:
+                expected = "(M, B, B)" + (" or (M·B, M·B)" if self._joint else "")
+                raise ValueError(
+                    "covar must be a scalar, an (M,) vector of per-dimension variances or an "
+                    f"{expected} array with M = {n_dims}, B = {n_params}, got shape {array.shape}"
+                )
+            blocks = np.array(np.broadcast_to(blocks, (*batch, n_dims, n_params, n_params)))
+            if self._joint:
+                full = np.zeros((*batch, n_total, n_total))
+                for m in range(n_dims):
+                    span = slice(m * n_params, (m + 1) * n_params)
+                    full[..., span, span] = blocks[..., m, :, :]
+                full = full[..., None, :, :]
+            else:
+                full = blocks
+        require_finite("covar", full)
+        require_spd("covar", full)
+        return np.asarray(full, dtype=float)
+
+    # ------------------------------------------------------------------ read-only state
+    @property
+    def mean(self) -> FloatArray:
+        """m, (M, B) or (S, M, B)."""
+        return self._mean.copy()
+
+    @property
+    def covar(self) -> FloatArray:
+        """The exploration covariance σ² C of each Gaussian: (..., D, n, n).
+
+        ``joint=True``: (1, M·B, M·B) (or (S, 1, M·B, M·B)); ``joint=False``: (M, B, B).
+        For M = 1 both are the family's (M, B, B).
+        """
+        return (self._sigma**2)[..., None, None] * self._c
+
+    @property
+    def marginal_covar(self) -> FloatArray:
+        """Each policy dimension's (B, B) covariance (diagonal blocks of σ² C): (..., M, B, B)."""
+        covar = self.covar
+        if not self._joint:
+            return covar
+        n_dims, n_params = self._mean.shape[-2:]
+        full = covar[..., 0, :, :].reshape(
+            (*self._batch_shape, n_dims, n_params, n_dims, n_params)
+        )
+        # out[..., m, b, c] = full[..., m, b, m, c]
+        return np.array(np.moveaxis(np.diagonal(full, axis1=-4, axis2=-2), -1, -3))
+
+    @property
+    def exploration(self) -> FloatArray:
+        """λ_m, the largest eigenvalue of each dimension's marginal covariance: (M,) or (S, M)."""
+        return exploration_magnitude(self.marginal_covar)
+
+    @property
+    def sigma(self) -> FloatArray:
+        """Step size σ of each Gaussian: (..., D) — (1,) when joint, (M,) otherwise."""
+        return self._sigma.copy()
+
+    @property
+    def c_matrix(self) -> FloatArray:
+        """The covariance matrix C (without σ²): (..., D, n, n)."""
+        return self._c.copy()
+
+    @property
+    def path_sigma(self) -> FloatArray:
+        """Conjugate evolution path p_σ, (..., D, n)."""
+        return self._path_sigma.copy()
+
+    @property
+    def path_c(self) -> FloatArray:
+        """Evolution path p_c, (..., D, n)."""
+        return self._path_c.copy()
+
+    @property
+    def weights(self) -> FloatArray:
+        """Recombination weights w_1..w_λ of the ranked samples (best first), (λ,)."""
+        return self._weights.copy()
+
+    @property
+    def mu_eff(self) -> float:
+        return self._mu_eff
+
+    @property
+    def constants(self) -> PathConstants:
+        """c_σ, d_σ, c_c, c_1, c_μ and E‖N(0, I)‖ for dimension n (eqs (55)–(58))."""
+        return self._constants
+
+    @property
+    def n_samples(self) -> int:
+        return self._n_samples
+
+    @property
+    def n_updates(self) -> int:
+        return self._generation
+
+    @property
+    def joint(self) -> bool:
+        return self._joint
+
+    @property
+    def active(self) -> bool:
+        return self._active
+
+    @property
+    def first_is_mean(self) -> bool:
+        """Always False: every CMA-ES sample is drawn."""
+        return False
+
+    @property
+    def basis(self) -> None:
+        """CMA-ES needs no basis (episodic)."""
+        return None
+
+    @property
+    def last_info(self) -> UpdateInfo | None:
+        """The last :meth:`tell`: ``probabilities`` = ``weights`` = each sample's recombination
+        weight (..., K) (negative for the worst samples when ``active``)."""
+        return self._last_info
+
+    # ------------------------------------------------------------------ helpers
+    def _flat(self, params: FloatArray) -> FloatArray:
+        """(..., M, B) → (..., D, n)."""
+        return params.reshape((*params.shape[:-2], self._n_dists, self._n))
+
+    def _decompose(self) -> tuple[FloatArray, FloatArray]:
+        """B and D (standard deviations) of C = B D² Bᵀ, cached until the next tell."""
+        if self._eigen is None:
+            eigenvalues, eigenvectors = np.linalg.eigh(self._c)
+            self._eigen = (eigenvectors, np.sqrt(np.maximum(eigenvalues, 0.0)))
+        return self._eigen
+
+    # ------------------------------------------------------------------ ask / tell
+    def ask(self) -> FloatArray:
+        """Draw λ samples x_k = m + σ B D z_k (eqs (38)–(40)): (K, M, B), or (S, K, M, B)."""
+        basis, stds = self._decompose()
+        shape = (self._n_samples, self._n_dists, self._n)
+        noise = np.stack([g.standard_normal(shape) for g in self._generators])
+        if not self._batch_shape:
+            noise = noise[0]
+        scaled = basis * stds[..., None, :]  # B D, (..., D, n, n)
+        y = np.einsum("...dij,...kdj->...kdi", scaled, noise)  # eq (39)
+        x = self._flat(self._mean)[..., None, :, :] + self._sigma[..., None, :, None] * y  # (40)
+        return x.reshape((*x.shape[:-2], *self._mean.shape[-2:]))
+
+    def _check_tell(self, samples: FloatArray, costs: FloatArray) -> FloatArray:
+        batch = self._batch_shape
+        expected = (*batch, self._n_samples, *self._mean.shape[-2:])
+        if samples.shape != expected:
+            raise ValueError(
+                f"samples must have shape (..., K, M, B) = {expected} (K = n_samples), "
+                f"got {samples.shape}"
+            )
+        if costs.shape[: len(batch) + 1] != (*batch, self._n_samples) or costs.ndim not in (
+            len(batch) + 1,
+            len(batch) + 2,
+        ):
+            raise ValueError(
+                f"costs must have shape (..., K) = {(*batch, self._n_samples)} or (..., K, N), "
+                f"got {costs.shape}"
+            )
+        require_finite("samples", samples)
+        require_finite("costs", costs)
+        return costs if costs.ndim == len(batch) + 1 else costs.sum(axis=-1)
+
+    def tell(self, samples: Any, costs: Any) -> None:
+        """Update m, σ, C, p_σ and p_c from the rollouts of ``samples`` (eqs (41)–(47)).
+
+        ``samples`` (K, M, B) as returned by :meth:`ask` (possibly modified); ``costs`` (K,), or
+        (K, N) per time step, summed.  With sessions, both carry the leading S axis.
+        """
+        samples_a = as_float_array("samples", samples)
+        totals = self._check_tell(samples_a, as_float_array("costs", costs))
+        k = self._constants
+        n = self._n
+        c_sigma, d_sigma, c_c = float(k.c_sigma), float(k.d_sigma), float(k.c_c)
+        c_1, c_mu, chi_n = float(k.c_1), float(k.c_mu), k.chi_n
+        mu_eff = self._mu_eff
+
+        basis, stds = self._decompose()
+        inv_sqrt = (basis / np.maximum(stds, 1e-300)[..., None, :]) @ np.swapaxes(basis, -1, -2)
+        sigma = self._sigma  # (..., D)
+        mean = self._flat(self._mean)  # (..., D, n)
+        x = samples_a.reshape((*samples_a.shape[:-2], self._n_dists, n))  # (..., K, D, n)
+        y = (x - mean[..., None, :, :]) / sigma[..., None, :, None]  # y_k = (x_k − m) / σ
+
+        # weight of each sample from its rank (ties broken by sample index)
+        order = np.argsort(totals, axis=-1, kind="stable")
+        w_sample = np.empty_like(totals)
+        np.put_along_axis(w_sample, order, np.broadcast_to(self._weights, totals.shape), axis=-1)
+        w_pos = np.maximum(w_sample, 0.0)
+
+        y_w = np.einsum("...k,...kdi->...di", w_pos, y)  # eq (41)
+        new_mean = mean + sigma[..., None] * y_w  # eq (42), c_m = 1
+        # eq (43)
+        path_sigma = (1.0 - c_sigma) * self._path_sigma + np.sqrt(
+            c_sigma * (2.0 - c_sigma) * mu_eff
+        ) * np.einsum("...dij,...dj->...di", inv_sqrt, y_w)
+        norm_sigma = np.linalg.norm(path_sigma, axis=-1)  # (..., D)
+        new_sigma = sigma * np.exp((c_sigma / d_sigma) * (norm_sigma / chi_n - 1.0))  # eq (44)
+        generation = self._generation + 1
+        # h_σ (below eq (45)), with g + 1 = generation
+        h_sigma = (
+            norm_sigma / np.sqrt(1.0 - (1.0 - c_sigma) ** (2 * generation))
+            < (1.4 + 2.0 / (n + 1.0)) * chi_n
+        ).astype(float)
+        path_c = (1.0 - c_c) * self._path_c + (
+            h_sigma * np.sqrt(c_c * (2.0 - c_c) * mu_eff)
+        )[..., None] * y_w  # eq (45)
+        # eq (46): w°_i = w_i · n / ‖C^{-1/2} y_i‖² for the negative weights
+        w_circ = np.broadcast_to(w_sample[..., None], (*w_sample.shape, self._n_dists))
+        if self._active:
+            whitened = np.einsum("...dij,...kdj->...kdi", inv_sqrt, y)
+            norms2 = np.maximum(np.sum(whitened**2, axis=-1), 1e-300)  # (..., K, D)
+            w_circ = np.where(w_circ < 0, w_circ * n / norms2, w_circ)
+        delta_h = (1.0 - h_sigma) * c_c * (2.0 - c_c)  # δ(h_σ)
+        rank_one = path_c[..., :, None] * path_c[..., None, :]
+        rank_mu = np.einsum("...kd,...kdi,...kdj->...dij", w_circ, y, y)
+        decay = 1.0 + c_1 * delta_h - c_1 - c_mu * float(self._weights.sum())  # (..., D)
+        new_c = decay[..., None, None] * self._c + c_1 * rank_one + c_mu * rank_mu  # eq (47)
+        new_c = symmetrize(new_c)
+
+        if self._covar_min is not None or self._covar_max is not None:
+            scale2 = (new_sigma**2)[..., None, None]
+            new_c = bound_covar(new_c * scale2, self._covar_min, self._covar_max) / scale2
+
+        self._mean = new_mean.reshape(self._mean.shape)
+        self._sigma = new_sigma
+        self._c = new_c
+        self._path_sigma = path_sigma
+        self._path_c = path_c
+        self._generation = generation
+        self._eigen = None
+        self._last_info = UpdateInfo(w_sample, w_sample, None, None)
+
+    # ------------------------------------------------------------------ state
+    @property
+    def state(self) -> dict[str, Any]:
+        """The complete state (arrays copied, RNG states included); ``from_state`` inverts it."""
+        return {
+            "preset": self.preset,
+            "n_samples": self._n_samples,
+            "active": self._active,
+            "joint": self._joint,
+            "covar_min": self._covar_min,
+            "covar_max": self._covar_max,
+            "mean": self._mean.copy(),
+            "sigma": self._sigma.copy(),
+            "c_matrix": self._c.copy(),
+            "path_sigma": self._path_sigma.copy(),
+            "path_c": self._path_c.copy(),
+            "generation": self._generation,
+            "rng": [g.bit_generator.state for g in self._generators],
+            "bit_generator": [type(g.bit_generator).__name__ for g in self._generators],
+        }
+
+    @classmethod
+    def from_state(cls, state: dict[str, Any]) -> CMAES:
+        """Rebuild an optimizer from :attr:`state`; it continues exactly as the original would."""
+        try:
+            opt = cls.__new__(cls)
+            opt._mean = np.array(state["mean"], dtype=float)
+            opt._batch_shape = tuple(opt._mean.shape[:-2])
+            opt._joint = bool(state["joint"])
+            opt._active = bool(state["active"])
+            n_dims, n_params = opt._mean.shape[-2:]
+            opt._n_dists, opt._n = (1, n_dims * n_params) if opt._joint else (n_dims, n_params)
+            opt._n_samples = int(state["n_samples"])
+            _check_bounds(state["covar_min"], state["covar_max"])
+            opt._covar_min = None if state["covar_min"] is None else float(state["covar_min"])
+            opt._covar_max = None if state["covar_max"] is None else float(state["covar_max"])
+            opt._sigma = np.array(state["sigma"], dtype=float)
+            opt._c = np.array(state["c_matrix"], dtype=float)
+            opt._path_sigma = np.array(state["path_sigma"], dtype=float)
+            opt._path_c = np.array(state["path_c"], dtype=float)
+            opt._generation = int(state["generation"])
+            generators = []
+            for name, rng_state in zip(state["bit_generator"], state["rng"], strict=True):
+                bit_generator = getattr(np.random, str(name))()
+                bit_generator.state = rng_state
+                generators.append(np.random.Generator(bit_generator))
+            opt._generators = generators
+        except (KeyError, TypeError, AttributeError) as error:
+            raise ValueError(f"state is not a complete CMAES state: {error!r}") from error
+        dist_shape = (*opt._batch_shape, opt._n_dists)
+        for name, value, shape in (
+            ("sigma", opt._sigma, dist_shape),
+            ("c_matrix", opt._c, (*dist_shape, opt._n, opt._n)),
+            ("path_sigma", opt._path_sigma, (*dist_shape, opt._n)),
+            ("path_c", opt._path_c, (*dist_shape, opt._n)),
+        ):
+            if value.shape != shape:
+                raise ValueError(f"state[{name!r}] must have shape {shape}, got {value.shape}")
+        if opt._n_samples < 2:
+            raise ValueError(f"state['n_samples'] must be >= 2, got {opt._n_samples}")
+        opt._setup_constants()
+        opt._eigen = None
+        opt._last_info = None
+        return opt
+
+
+def _check_bounds(covar_min: float | None, covar_max: float | None) -> None:
+    if covar_min is not None:
+        require_positive("covar_min", float(covar_min))
+    if covar_max is not None:
+        require_positive("covar_max", float(covar_max))
+    if covar_min is not None and covar_max is not None and covar_min > covar_max:
+        raise ValueError(
+            f"covar_min must be <= covar_max, got covar_min={covar_min!r} > "
+            f"covar_max={covar_max!r}"
+        )
