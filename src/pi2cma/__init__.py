@@ -8,6 +8,7 @@ dimensions (one Gaussian each), B parameters per dimension, S independent learni
 
 from .core import (
     CEM,
+    CMAES,
     PI2,
     PI2CMA,
     PIBB,
@@ -25,6 +26,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "CEM",
+    "CMAES",
     "PI2",
     "PI2CMA",
     "PIBB",

@@ -1,5 +1,6 @@
 """The optimizer core: numpy only."""
 
+from .cmaes import CMAES
 from .config import UpdateConfig
 from .covariance import bound_covar, bound_covar_eigh, exploration_magnitude
 from .optimizer import CEM, PI2, PI2CMA, PIBB, Optimizer
@@ -9,6 +10,7 @@ from .weighting import costs_to_probabilities
 
 __all__ = [
     "CEM",
+    "CMAES",
     "PI2",
     "PI2CMA",
     "PIBB",
