@@ -247,7 +247,9 @@ class Optimizer:
         if self._first_is_mean:
             noise = np.concatenate([np.zeros_like(noise[..., :1, :, :]), noise], axis=-3)
         factor = np.linalg.cholesky(self._covar)  # (..., M, B, B)
-        return self._mean[..., None, :, :] + np.einsum("...mbc,...kmc->...kmb", factor, noise)
+        # matmul over stacked (B, B) factors: the same kernel per session, whatever the batch
+        offsets = (factor[..., None, :, :, :] @ noise[..., None])[..., 0]
+        return self._mean[..., None, :, :] + offsets
 
     def tell(self, samples: Any, costs: Any) -> None:
         """Update the distribution from the rollouts of ``samples``.
