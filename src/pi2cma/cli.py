@@ -49,6 +49,9 @@ def build_parser() -> argparse.ArgumentParser:
         default="paper",
         help="'paper' (default), 'literal', or a TOML file",
     )
+    tball = experiments.add_parser("tball", help="Section 4.1, Figure 3 (MuJoCo)")
+    _add_run_options(tball, 10, 40)
+    tball.add_argument("--config", default="paper", help="'paper' (default) or a TOML file")
     sensitivity = experiments.add_parser("sensitivity", help="Section 5.1, Figure 8")
     sensitivity.add_argument("--out", type=Path, default=Path("results"), help="output folder")
 
@@ -75,6 +78,16 @@ def _reproduce_reaching(args: argparse.Namespace) -> int:
 
     config = load_config(args.config, experiment="reaching").with_overrides(**_override(args))
     out_dir = run_reaching(config, args.out, progress=not args.quiet, figures=not args.no_figures)
+    _report(out_dir)
+    return 0
+
+
+def _reproduce_tball(args: argparse.Namespace) -> int:
+    from .experiments.config import load_config
+    from .experiments.tball import run_tball
+
+    config = load_config(args.config, experiment="tball").with_overrides(**_override(args))
+    out_dir = run_tball(config, args.out, progress=not args.quiet, figures=not args.no_figures)
     _report(out_dir)
     return 0
 
@@ -122,6 +135,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
         if args.command == "reproduce" and args.experiment == "reaching":
             return _reproduce_reaching(args)
+        if args.command == "reproduce" and args.experiment == "tball":
+            return _reproduce_tball(args)
         if args.command == "reproduce" and args.experiment == "sensitivity":
             return _reproduce_sensitivity(args)
         if args.command == "run":
