@@ -1,0 +1,569 @@
+"""T-ball (Stulp & Oudeyer 2012, Section 4.1 and Appendix A), simulated in MuJoCo.
+
+A 7-joint arm holding a bat hits a ball off a tee; the ball should land in the target area, the
+strip y ∈ [−1.5, −1.0] m of the floor (robot base at the origin, the robot faces +x).
+
+Policy
+    A 7-D :class:`~pi2cma.policies.dmp.DMP` with B = 3 weights per joint, from the start pose to
+    the end pose in τ = 1 s; θ_init fits the 1 s minimum-jerk movement between them.  The
+    initial swing is too fast: its ball lands ≈ 0.9 m beyond the far edge of the target.
+Physics (``assets/tball.xml``)
+    1 ms steps, ``implicitfast``; each joint tracks the DMP's desired angle and velocity with a
+    position (kp) plus a velocity (kv) actuator; gravity compensation on the arm.  The bat–ball
+    contact is soft (solref = 0.05 s time constant, 0.3 damping ratio): with stiff contact the
+    impulse is resolved in one or two steps and the landing is a sawtooth function of the
+    parameters.  The rollout stops at the ball's first floor contact (the step at which its
+    centre comes within one radius of the floor; the landing point is linearly interpolated
+    between the two steps around it, so that it varies continuously), when the ball still rests
+    on the tee after the swing, or at ``t_max``.  Only the bat, ball, tee and floor collide.
+Cost (Appendix A, eqs 1–2), on N = τ / cost_dt = 100 steps of 10 ms
+    r_i = w_a Σ_d q̈_d(t_i)² / N with q̈ the DMP's desired joint accelerations in rad/s², and
+    φ = distance (m) from the landing point to the target area (0 inside), added to the last
+    step.  **Scaling**: the paper's w_a = 0.01 belongs to the CBi's SL units; with our model and
+    rad/s² it makes the acceleration term of the initial swing ≈ 6, far above the distance term
+    (≈ 1), and the learner trades landing distance for smoothness (parks the ball at or short of
+    the near edge).  We use w_a = 1e-3 (``acceleration_weight``): the term stays "quite high"
+    (≈ 0.6 for the initial swing, ≈ 0.2 for a swing that reaches the target), so costs do not
+    converge to 0, but it is below the distance term, so landing in the target dominates.
+Context
+    The ball-height offset in m (0, or −0.05 when the ball and tee are lowered after update 20,
+    :class:`BallHeightSchedule`).  The optimizer never sees it.
+
+Rollouts are batched with :class:`mujoco.batch.Batch` (C threads, ``n_threads``) or spread over
+a process pool (``executor``); every rollout is simulated on its own, from the same state, with
+the same chunk boundaries, so results are bit-identical whatever the batch size, the number of
+threads or the number of workers.  MuJoCo is imported only when a simulation is first needed.
+"""
+
+from __future__ import annotations
+
+import math
+from concurrent.futures import Executor
+from dataclasses import dataclass, field
+from importlib import resources
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ..core._validation import FloatArray, as_float_array, require_finite
+from ..policies.dmp import DMP
+from ..policies.minjerk import minimum_jerk
+from .base import RolloutResult
+
+__all__ = [
+    "JOINT_NAMES",
+    "TARGET_Y",
+    "BallHeightSchedule",
+    "TBall",
+    "TBallConfig",
+    "distance_to_target",
+    "paper_ball_schedule",
+]
+
+#: The arm's joints, proximal to distal (the DMP's dimensions, in this order).
+JOINT_NAMES = (
+    "shoulder_yaw",
+    "shoulder_pitch",
+    "shoulder_roll",
+    "elbow",
+    "wrist_roll",
+    "wrist_pitch",
+    "wrist_yaw",
+)
+#: Target area in y (m), robot base at the origin (Appendix A: "between −1 and −1.5 m").
+TARGET_Y = (-1.5, -1.0)
+#: Start and end pose (rad) of the swing: shoulder yaw from +1.2 to −1.2, arm pitched 0.35 down.
+START_POSE = (1.2, 0.35, 0.0, 0.0, 0.0, 0.0, 0.0)
+END_POSE = (-1.2, 0.35, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+# ---------------------------------------------------------------------------- cost and schedule
+def distance_to_target(
+    landing: Any,
+    target_y: tuple[float, float] = TARGET_Y,
+    target_x: tuple[float, float] | None = None,
+) -> FloatArray:
+    """φ of Appendix A eq (2): distance (m) from landing points to the target area, 0 inside.
+
+    Parameters
+    ----------
+    landing
+        (..., 2) x, y of the landing points in m.
+    target_y
+        (low, high) bounds of the target area in y.
+    target_x
+        (low, high) bounds in x, or None for the strip of all x (the paper gives only y).
+
+    Returns
+    -------
+    phi
+        (...,) Euclidean distance to the nearest point of the area.
+    """
+    points = as_float_array("landing", landing)
+    if points.ndim < 1 or points.shape[-1] != 2:
+        raise ValueError(f"landing must have shape (..., 2) (x, y in m), got {points.shape}")
+    low_y, high_y = target_y
+    if not low_y < high_y:
+        raise ValueError(f"target_y must be (low, high) with low < high, got {target_y}")
+    dy = np.maximum(np.maximum(low_y - points[..., 1], points[..., 1] - high_y), 0.0)
+    if target_x is None:
+        return dy
+    low_x, high_x = target_x
+    if not low_x < high_x:
+        raise ValueError(f"target_x must be (low, high) with low < high, got {target_x}")
+    dx = np.maximum(np.maximum(low_x - points[..., 0], points[..., 0] - high_x), 0.0)
+    return np.hypot(dx, dy)
+
+
+@dataclass(frozen=True)
+class BallHeightSchedule:
+    """Ball-height offset (m) per update: updates 0 .. lower_after−1 at 0, later at −drop.
+
+    Update indices are 0-based (index u = the distribution used at update u), so with the
+    default ``lower_after=20`` the first 20 updates see the normal tee and the ball is lowered
+    "after update 20" (paper, Section 4.1), from index 20 on.
+    """
+
+    lower_after: int = 20
+    drop: float = 0.05
+    key: ClassVar[str] = "ball_height"
+
+    def __post_init__(self) -> None:
+        if self.lower_after < 0:
+            raise ValueError(f"lower_after must be >= 0, got {self.lower_after}")
+        if not math.isfinite(self.drop):
+            raise ValueError(f"drop must be a finite number of metres, got {self.drop}")
+
+    def __call__(self, update: int) -> float:
+        if update < 0:
+            raise ValueError(f"update must be >= 0, got {update}")
+        return 0.0 if update < self.lower_after else -float(self.drop)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": "tball", "lower_after": self.lower_after, "drop": self.drop}
+
+
+def paper_ball_schedule() -> BallHeightSchedule:
+    """The paper's schedule: the ball and tee 5 cm lower from update index 20 on."""
+    return BallHeightSchedule()
+
+
+# ---------------------------------------------------------------------------- configuration
+@dataclass(frozen=True)
+class TBallConfig:
+    """Everything that determines a rollout (hashable: processes cache a simulator per config).
+
+    Times in s, poses in rad, lengths in m.
+    """
+
+    start_pose: tuple[float, ...] = START_POSE
+    end_pose: tuple[float, ...] = END_POSE
+    duration: float = 1.0
+    t_max: float = 4.0
+    first_chunk: float = 0.9
+    chunk: float = 0.1
+    model_path: str | None = None
+    n_threads: int = 1
+    dmp_options: tuple[tuple[str, Any], ...] = field(default_factory=tuple)
+
+    def __post_init__(self) -> None:
+        for name in ("start_pose", "end_pose"):
+            pose = getattr(self, name)
+            if len(pose) != len(JOINT_NAMES) or not all(math.isfinite(v) for v in pose):
+                raise ValueError(f"{name} must hold 7 finite joint angles (rad), got {pose}")
+        for name in ("duration", "t_max", "first_chunk", "chunk"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a finite number of seconds > 0, got {value}")
+        if self.t_max < self.duration:
+            raise ValueError(f"t_max must be >= duration ({self.duration}), got {self.t_max}")
+        if self.n_threads < 1:
+            raise ValueError(f"n_threads must be >= 1, got {self.n_threads}")
+
+
+def _dmp_keywords(options: tuple[tuple[str, Any], ...]) -> dict[str, Any]:
+    return dict(options)
+
+
+# ---------------------------------------------------------------------------- simulation
+class _Simulator:
+    """The MuJoCo side: models per ball height, initial states, batched chunked rollouts."""
+
+    def __init__(self, config: TBallConfig) -> None:
+        import mujoco  # lazy: `import pi2cma` must not import MuJoCo
+        from mujoco import batch as mujoco_batch
+
+        self._mujoco = mujoco
+        self._batch = mujoco_batch
+        self.config = config
+        if config.model_path is None:
+            path = resources.files("pi2cma").joinpath("assets/tball.xml")
+            with resources.as_file(path) as real_path:
+                self._xml_path = str(real_path)
+        else:
+            self._xml_path = config.model_path
+        base = mujoco.MjModel.from_xml_path(self._xml_path)
+        self.dt = float(base.opt.timestep)
+        self.n_total = round(config.t_max / self.dt)
+        self.dmp = DMP(
+            config.start_pose,
+            config.end_pose,
+            n_basis=3,
+            duration=config.duration,
+            dt=self.dt,
+            n_steps=self.n_total + 1,
+            **_dmp_keywords(config.dmp_options),
+        )
+        ball = base.joint("ball")
+        self.ball_qpos = int(ball.qposadr[0])
+        self.ball_radius = float(base.geom("ball").size[0])
+        self.arm_qpos = np.array([int(base.joint(n).qposadr[0]) for n in JOINT_NAMES])
+        self.tip_site = int(base.site("bat_tip").id)
+        self._models: dict[float, Any] = {}
+        self._states: dict[float, FloatArray] = {}
+        self._rest: dict[float, FloatArray] = {}
+        first = round(config.first_chunk / self.dt)
+        step = max(1, round(config.chunk / self.dt))
+        self.boundaries = [*range(first, self.n_total, step), self.n_total]
+        self.miss_step = round((config.duration + 0.25) / self.dt)
+
+    # -------------------------------------------------------------- per context
+    def model(self, offset: float) -> Any:
+        """The model with the ball and tee moved by ``offset`` m in z (compiled once)."""
+        key = float(offset)
+        if key not in self._models:
+            mujoco = self._mujoco
+            spec = mujoco.MjSpec.from_file(self._xml_path)
+            for name in ("tee", "ball"):
+                body = spec.body(name)
+                body.pos = [body.pos[0], body.pos[1], body.pos[2] + key]
+            self._models[key] = spec.compile()
+            self._settle(key)
+        return self._models[key]
+
+    def _settle(self, key: float) -> None:
+        """Let the ball come to rest on the tee with the arm held at the start pose."""
+        mujoco = self._mujoco
+        model = self._models[key]
+        data = mujoco.MjData(model)
+        data.qpos[self.arm_qpos] = self.config.start_pose
+        data.ctrl[:7] = self.config.start_pose
+        data.ctrl[7:] = 0.0
+        mujoco.mj_forward(model, data)
+        mujoco.mj_step(model, data, nstep=1000)
+        data.time = 0.0
+        data.qpos[self.arm_qpos] = self.config.start_pose
+        data.qvel[:] = 0.0
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        state = np.empty(mujoco.mj_stateSize(model, spec))
+        mujoco.mj_getState(model, data, state, spec)
+        self._states[key] = state
+        self._rest[key] = data.qpos[self.ball_qpos : self.ball_qpos + 3].copy()
+
+    def ball_rest(self, offset: float) -> FloatArray:
+        """Where the ball rests on the tee, (3,) m."""
+        self.model(offset)
+        return self._rest[float(offset)].copy()
+
+    # -------------------------------------------------------------- rollouts
+    def simulate(
+        self, weights: FloatArray, offset: float, paths: bool = False
+    ) -> dict[str, FloatArray]:
+        """Roll out R DMP weight sets (R, 7, 3) under ball-height ``offset``.
+
+        Returns ``landing`` (R, 2) m, ``landing_time`` (R,) s (NaN: never touched the floor)
+        and, with ``paths``, ``ball`` and ``bat_tip`` (R, T, 3) m (NaN after the landing) and
+        ``time`` (T,) s.
+        """
+        model = self.model(offset)
+        key = float(offset)
+        n_roll = weights.shape[0]
+        radius = self.ball_radius
+        rest = self._rest[key]
+        batch = self._batch.Batch(model, nsim=n_roll, nthread=min(self.config.n_threads, n_roll))
+        batch.state[:] = self._states[key]
+        landing = np.tile(rest[:2], (n_roll, 1))
+        landing_time = np.full(n_roll, np.nan)
+        last_ball = np.tile(rest, (n_roll, 1))
+        active = np.arange(n_roll)
+        ball_paths: list[FloatArray] = []
+        tip_paths: list[FloatArray] = []
+        record: tuple[str, ...] = ("qpos", "site_xpos") if paths else ("qpos",)
+        begin = 0
+        for end in self.boundaries:
+            if active.size == 0:
+                break
+            y, yd, _ = self.dmp.trajectory(weights[active], begin, end)
+            control = np.concatenate([y, yd], axis=-1)  # (n, L, 14): angle and velocity targets
+            out = batch.rollout(end - begin, control, record=record, ids=active)
+            ball = out["qpos"][:, :, self.ball_qpos : self.ball_qpos + 3]  # (n, L, 3)
+            if paths:
+                chunk_ball = np.full((n_roll, end - begin, 3), np.nan)
+                chunk_tip = np.full((n_roll, end - begin, 3), np.nan)
+                chunk_ball[active] = ball
+                chunk_tip[active] = out["site_xpos"][:, :, self.tip_site]
+            height = ball[:, :, 2] - radius
+            below = height <= 0.0
+            hit_floor = below.any(axis=1)
+            finished = np.zeros(active.size, dtype=bool)
+            for j in np.flatnonzero(hit_floor):
+                i = int(np.argmax(below[j]))
+                before = ball[j, i - 1] if i > 0 else last_ball[active[j]]
+                after = ball[j, i]
+                drop = before[2] - after[2]
+                frac = (before[2] - radius) / drop if drop > 0 else 1.0
+                frac = min(max(frac, 0.0), 1.0)
+                landing[active[j]] = before[:2] + frac * (after[:2] - before[:2])
+                landing_time[active[j]] = (begin + i + frac) * self.dt
+                finished[j] = True
+                if paths:
+                    chunk_ball[active[j], i + 1 :] = np.nan
+                    chunk_tip[active[j], i + 1 :] = np.nan
+            last = ball[:, -1]
+            if end >= self.miss_step:  # the swing is over: a ball still on the tee was missed
+                resting = np.linalg.norm(last - rest, axis=1) < 1e-3
+                finished |= resting
+            if end >= self.n_total:  # still in the air or rolling at t_max: where it is
+                for j in np.flatnonzero(~finished):
+                    landing[active[j]] = last[j, :2]
+                finished[:] = True
+            last_ball[active] = last
+            if paths:
+                ball_paths.append(chunk_ball)
+                tip_paths.append(chunk_tip)
+            active = active[~finished]
+            begin = end
+        result = {"landing": landing, "landing_time": landing_time}
+        if paths:
+            result["ball"] = np.concatenate(ball_paths, axis=1)
+            result["bat_tip"] = np.concatenate(tip_paths, axis=1)
+            # qpos is recorded after each step: sample n is the state at time (n + 1) dt
+            result["time"] = self.dt * (1 + np.arange(result["ball"].shape[1]))
+        return result
+
+
+_SIMULATORS: dict[TBallConfig, _Simulator] = {}
+
+
+def _simulator(config: TBallConfig) -> _Simulator:
+    """One simulator per configuration and process (models compile once per worker)."""
+    if config not in _SIMULATORS:
+        _SIMULATORS[config] = _Simulator(config)
+    return _SIMULATORS[config]
+
+
+def _simulate_landings(config: TBallConfig, weights: FloatArray, offset: float) -> FloatArray:
+    """Process-pool entry point: landings (R, 2) of weights (R, 7, 3)."""
+    return _simulator(config).simulate(weights, offset)["landing"]
+
+
+# ---------------------------------------------------------------------------- the task
+class TBall:
+    """The T-ball task (Task protocol): M = 7 joints, B = 3 DMP weights each.
+
+    Parameters
+    ----------
+    acceleration_weight
+        w_a of the immediate cost w_a Σ_d q̈_d² / N, q̈ in rad/s² (see the module docstring for
+        why 1e-3 and not the paper's 0.01).
+    cost_dt
+        Spacing (s) of the N cost time steps over the movement (N = duration / cost_dt).
+    target_y, target_x
+        The target area (m); ``target_x`` None is the strip of all x.
+    start_pose, end_pose
+        (7,) swing start and end (rad); the DMP's y0 and g.
+    duration
+        τ (s), the DMP and minimum-jerk duration.
+    t_max
+        Simulated time limit (s).
+    n_threads
+        MuJoCo batch threads per call (results do not depend on it).
+    executor
+        Optional ``concurrent.futures.Executor`` (e.g. a ``ProcessPoolExecutor``): rollouts are
+        split into chunks of ``pool_chunk`` and simulated by its workers.
+    pool_chunk
+        Rollouts per executor task.
+    model_path
+        An alternative MJCF file with the same names (default: the packaged ``tball.xml``).
+    dmp_options
+        Extra keywords of :class:`~pi2cma.policies.dmp.DMP` (gains, gating).
+    """
+
+    name: str = "tball"
+    n_dims: int = 7
+    n_params: int = 3
+
+    def __init__(
+        self,
+        *,
+        acceleration_weight: float = 1e-3,
+        cost_dt: float = 0.01,
+        target_y: tuple[float, float] = TARGET_Y,
+        target_x: tuple[float, float] | None = None,
+        start_pose: Any = START_POSE,
+        end_pose: Any = END_POSE,
+        duration: float = 1.0,
+        t_max: float = 4.0,
+        n_threads: int = 1,
+        executor: Executor | None = None,
+        pool_chunk: int = 10,
+        model_path: str | None = None,
+        dmp_options: dict[str, Any] | None = None,
+    ) -> None:
+        if not (math.isfinite(acceleration_weight) and acceleration_weight >= 0):
+            raise ValueError(
+                f"acceleration_weight must be finite and >= 0, got {acceleration_weight}"
+            )
+        self.config = TBallConfig(
+            start_pose=tuple(float(v) for v in np.asarray(start_pose, dtype=float).ravel()),
+            end_pose=tuple(float(v) for v in np.asarray(end_pose, dtype=float).ravel()),
+            duration=float(duration),
+            t_max=float(t_max),
+            model_path=model_path,
+            n_threads=int(n_threads),
+            dmp_options=tuple(sorted((dmp_options or {}).items())),
+        )
+        if not (math.isfinite(cost_dt) and 0 < cost_dt <= duration):
+            raise ValueError(f"cost_dt must be in (0, duration = {duration}] s, got {cost_dt}")
+        if pool_chunk < 1:
+            raise ValueError(f"pool_chunk must be >= 1, got {pool_chunk}")
+        distance_to_target(np.zeros(2), target_y, target_x)  # validates the bounds
+        self.acceleration_weight = float(acceleration_weight)
+        self.target_y = (float(target_y[0]), float(target_y[1]))
+        self.target_x = None if target_x is None else (float(target_x[0]), float(target_x[1]))
+        self.executor = executor
+        self.pool_chunk = int(pool_chunk)
+        # The policy lives on the physics grid (dt = 1 ms, from the model); no MuJoCo needed:
+        # the timestep is fixed by the packaged asset.
+        self._dt = 0.001
+        self.dmp = DMP(
+            self.config.start_pose,
+            self.config.end_pose,
+            n_basis=self.n_params,
+            duration=self.config.duration,
+            dt=self._dt,
+            **_dmp_keywords(self.config.dmp_options),
+        )
+        self.cost_stride = round(cost_dt / self._dt)
+        self.n_steps = round(self.config.duration / (self.cost_stride * self._dt))
+        self._cost_index = self.cost_stride * np.arange(self.n_steps)
+        self._basis = self.dmp.basis[self._cost_index]
+
+    # -------------------------------------------------------------- protocol
+    @property
+    def basis(self) -> FloatArray:
+        """(N, B) DMP basis activations at the N cost time steps (for the PI² projection)."""
+        return self._basis.copy()
+
+    @property
+    def cost_times(self) -> FloatArray:
+        """(N,) times (s) of the cost steps."""
+        return self._dt * self._cost_index
+
+    def initial_mean(self) -> FloatArray:
+        """θ_init (7, 3): the DMP weights fitted to the 1 s minimum-jerk swing."""
+        n_demo = round(self.config.duration / self._dt) + 1
+        demo, _, _ = minimum_jerk(
+            self.config.start_pose, self.config.end_pose, self.config.duration,
+            self.dmp.times[:n_demo],
+        )
+        return self.dmp.fit(demo, method="trajectory")
+
+    def _check_samples(self, samples: Any) -> FloatArray:
+        array = as_float_array("samples", samples)
+        if array.ndim < 3 or array.shape[-2:] != (self.n_dims, self.n_params):
+            raise ValueError(
+                f"samples must have shape (..., K, M, B) = (..., K, {self.n_dims}, "
+                f"{self.n_params}), got {array.shape}"
+            )
+        require_finite("samples", array)
+        return array
+
+    @staticmethod
+    def _check_context(context: Any) -> float:
+        try:
+            offset = float(0.0 if context is None else context)
+        except (TypeError, ValueError) as error:
+            raise TypeError(
+                f"context must be the ball-height offset in m (a number), got {context!r}"
+            ) from error
+        if not math.isfinite(offset) or abs(offset) > 0.5:
+            raise ValueError(f"context (ball-height offset) must be within ±0.5 m, got {offset}")
+        return offset
+
+    def immediate_costs(self, samples: Any) -> FloatArray:
+        """r_i = w_a Σ_d q̈_d(t_i)² / N, (..., K, N), from the DMP's accelerations (rad/s²)."""
+        array = self._check_samples(samples)
+        _, _, acc = self.dmp.trajectory(array, 0, self._cost_index[-1] + 1, self.cost_stride)
+        squared = np.ascontiguousarray(acc * acc)  # (..., K, N, M)
+        return self.acceleration_weight * squared.sum(axis=-1) / self.n_steps
+
+    def costs_from_landing(self, samples: Any, landing: Any) -> FloatArray:
+        """Costs (..., K, N): immediate acceleration costs with φ(landing) on the last step."""
+        costs = self.immediate_costs(samples)
+        costs[..., -1] += distance_to_target(landing, self.target_y, self.target_x)
+        return costs
+
+    def landings(self, samples: Any, context: Any = 0.0) -> FloatArray:
+        """Landing points (..., K, 2) m of the ball's first floor contact."""
+        array = self._check_samples(samples)
+        offset = self._check_context(context)
+        flat = np.ascontiguousarray(array.reshape(-1, self.n_dims, self.n_params))
+        if self.executor is None:
+            landing = _simulator(self.config).simulate(flat, offset)["landing"]
+        else:
+            pieces = [flat[i : i + self.pool_chunk] for i in range(0, len(flat), self.pool_chunk)]
+            futures = [
+                self.executor.submit(_simulate_landings, self.config, piece, offset)
+                for piece in pieces
+            ]
+            landing = np.concatenate([f.result() for f in futures], axis=0)
+        return landing.reshape(*array.shape[:-2], 2)
+
+    def rollout(self, samples: Any, context: Any = 0.0) -> RolloutResult:
+        """Simulate samples (..., K, 7, 3) with ball-height offset ``context`` (m).
+
+        Returns costs (..., K, N) and ``record={"landing": (..., K, 2)}`` (x, y in m).
+        """
+        landing = self.landings(samples, context)
+        return RolloutResult(
+            costs=self.costs_from_landing(samples, landing), record={"landing": landing}
+        )
+
+    # -------------------------------------------------------------- for figures
+    def trajectories(self, samples: Any, context: Any = 0.0) -> dict[str, FloatArray]:
+        """Ball and bat end-point trajectories for Figure 3 (always simulated in-process).
+
+        Returns
+        -------
+        dict
+            ``time`` (T,) s; ``ball`` and ``bat_tip`` (..., K, T, 3) m, NaN after the landing;
+            ``landing`` (..., K, 2) m; ``landing_time`` (..., K) s (NaN if it never landed);
+            ``joints`` (..., K, T, 7) the desired joint angles (rad).
+        """
+        array = self._check_samples(samples)
+        offset = self._check_context(context)
+        flat = np.ascontiguousarray(array.reshape(-1, self.n_dims, self.n_params))
+        simulator = _simulator(self.config)
+        result = simulator.simulate(flat, offset, paths=True)
+        n_time = result["time"].size
+        lead = array.shape[:-2]
+        joints, _, _ = simulator.dmp.trajectory(flat, 1, n_time + 1)
+        return {
+            "time": result["time"],
+            "ball": result["ball"].reshape(*lead, n_time, 3),
+            "bat_tip": result["bat_tip"].reshape(*lead, n_time, 3),
+            "landing": result["landing"].reshape(*lead, 2),
+            "landing_time": result["landing_time"].reshape(lead),
+            "joints": joints.reshape(*lead, n_time, self.n_dims),
+        }
+
+    def ball_rest(self, context: Any = 0.0) -> FloatArray:
+        """Where the ball rests on the tee before the swing, (3,) m."""
+        return _simulator(self.config).ball_rest(self._check_context(context))
+
+    # -------------------------------------------------------------- pickling (process pools)
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["executor"] = None  # executors do not pickle; workers simulate in-process
+        return state
