@@ -145,6 +145,7 @@ def draw_figure5(
     cost_mean, cost_std = mean_std(cost, "history['cost']")
     total_mean, total_std = mean_std(exploration.sum(axis=-1), "Λ")
     band = f"μ ± σ ({n_sessions} session{'s' if n_sessions != 1 else ''})"
+    marker = "o" if n_updates < 3 else None  # a line through one or two points is invisible
 
     with paper_style():
         figure = new_figure(1.45 * COLUMN_WIDTH, 4.6)
@@ -152,7 +153,7 @@ def draw_figure5(
             3, 1, sharex=True, gridspec_kw={"height_ratios": [1.0, 1.7, 1.7]}
         )
 
-        top.plot(updates, goal[:, 1], color=COLORS["goal"], lw=1.2)
+        top.plot(updates, goal[:, 1], color=COLORS["goal"], lw=1.2, marker=marker)
         top.set_ylabel("goal y (m)")
         low, high = float(goal[:, 1].min()), float(goal[:, 1].max())
         pad = max(0.1 * (high - low), 0.03)
@@ -185,7 +186,9 @@ def draw_figure5(
             alpha=0.8,
             label=band,
         )
-        centre.plot(updates, np.maximum(cost_mean, floor), color=COLORS["main"], label="μ")
+        centre.plot(
+            updates, np.maximum(cost_mean, floor), color=COLORS["main"], label="μ", marker=marker
+        )
         centre.set_yscale("log")
         centre.set_ylim(bottom=bottom_limit)
         centre.set_ylabel("cost of the mean policy")
@@ -200,7 +203,7 @@ def draw_figure5(
             alpha=0.8,
             label=band,
         )
-        bottom.plot(updates, total_mean, color=COLORS["main"], label="μ")
+        bottom.plot(updates, total_mean, color=COLORS["main"], label="μ", marker=marker)
         bottom.axhline(
             n_joints * lambda_min,
             color=COLORS["floor"],
@@ -210,12 +213,13 @@ def draw_figure5(
         )
         bottom.set_ylabel("Λ = Σ$_m$ λ$_m$")
         bottom.set_xlabel("update")
-        bottom.set_ylim(bottom=0)
+        headroom = 1.25 * max(float(np.max(total_mean + total_std)), n_joints * lambda_min)
+        bottom.set_ylim(0, headroom)  # room for the legend above the curve
         bottom.legend(loc="upper right", ncols=3)
 
         for ax in (top, centre, bottom):
             _mark_changes(ax, changes, n_updates)
-        bottom.set_xlim(0, n_updates - 1 if n_updates > 1 else 1)
+        bottom.set_xlim((0, n_updates - 1) if n_updates > 1 else (-0.5, 0.5))
         figure.align_ylabels([top, centre, bottom])
     return figure
 
@@ -443,8 +447,9 @@ def draw_figure7(
         subs = (1.0, 2.0, 5.0) if bar_high / max(bar_low, 1e-300) < 15 else (1.0,)
 
         n = len(chosen)
-        column = min(1.0, (PAGE_WIDTH - 0.5) / n)
-        figure = new_figure(column * n + 0.5, column * aspect + 0.8 * column + 1.05)
+        column = min(max(1.0, 2.4 / n), (PAGE_WIDTH - 0.5) / n)
+        width = column * n + 0.5
+        figure = new_figure(width, column * aspect + 0.8 * column + 1.05)
         grid = figure.add_gridspec(2, n, height_ratios=[aspect, 0.8])
         arm_axes: list[Axes] = []
         bar_axes: list[Axes] = []
@@ -496,7 +501,8 @@ def draw_figure7(
             Line2D([], [], color=COLORS["goal"], ls="none", marker="x", mew=1.1, label="goal"),
             Line2D([], [], color=COLORS["floor"], lw=0.6, ls="--", label="λ$_{min}$"),
         ]
-        figure.legend(handles=handles, loc="outside upper center", ncols=len(handles))
+        n_columns = max(1, min(len(handles), int(width / 1.45)))  # ~1.45 in per legend entry
+        figure.legend(handles=handles, loc="outside upper center", ncols=n_columns)
     return figure
 
 
