@@ -14,7 +14,12 @@ from matplotlib.patches import Rectangle
 
 from pi2cma import PI2CMA, Optimizer
 from pi2cma.analysis.exploration import mean_std, peak_updates, share_at_peak, total_exploration
-from pi2cma.analysis.sensitivity import paper_sensitivity
+from pi2cma.analysis.sensitivity import (
+    PAPER_TARGET,
+    paper_sensitivity,
+    reachable_targets,
+    sensitivity,
+)
 from pi2cma.core._validation import FloatArray
 from pi2cma.plots.reaching import (
     draw_figure5,
@@ -182,6 +187,16 @@ def test_figure8_draws_the_study() -> None:
     lines = right.get_lines()
     assert any(np.allclose(line.get_ydata(), study.paper.difference[0]) for line in lines)
     grid_mean = study.grid.difference.mean(axis=0)
+    assert any(np.allclose(line.get_ydata(), grid_mean) for line in lines)
+
+
+def test_figure8_reads_one_stacked_result() -> None:
+    task_grid = reachable_targets(TASK, 2, 4)
+    stacked = sensitivity(TASK, np.vstack([[PAPER_TARGET], task_grid]))
+    right = draw_figure8(stacked).axes[2]
+    lines = right.get_lines()
+    assert any(np.allclose(line.get_ydata(), stacked.difference[0]) for line in lines)
+    grid_mean = stacked.difference[1:].mean(axis=0)
     assert any(np.allclose(line.get_ydata(), grid_mean) for line in lines)
 
 

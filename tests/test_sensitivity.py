@@ -14,6 +14,7 @@ from pi2cma.analysis.sensitivity import (
     PAPER_PERTURBATION,
     PAPER_TARGET,
     SensitivityResult,
+    SensitivityStudy,
     paper_sensitivity,
     reachable_targets,
     sensitivity,
@@ -180,3 +181,23 @@ def test_unreachable_inner_disc_is_refused() -> None:
     arm = ReachingArm(n_joints=4, link_ratio=0.2)
     with pytest.raises(ValueError, match="unreachable"):
         reachable_targets(arm, 5, 4)
+
+
+def test_study_from_one_stacked_result() -> None:
+    grid = reachable_targets(ARM, 2, 4)
+    stacked = sensitivity(ARM, np.vstack([grid[:3], [PAPER_TARGET], grid[3:]]))
+    study = SensitivityStudy.from_result(stacked)
+    assert np.allclose(study.paper.targets, [PAPER_TARGET])
+    assert np.allclose(study.paper.difference, sensitivity(ARM, PAPER_TARGET).difference)
+    assert np.allclose(study.grid.targets, grid)
+    assert np.allclose(study.grid.perturbed_distance, sensitivity(ARM, grid).perturbed_distance)
+    # No row equals the reference: row 0 stands in for it.
+    fallback = SensitivityStudy.from_result(sensitivity(ARM, grid))
+    assert np.allclose(fallback.paper.targets, grid[:1]) and fallback.grid.n_targets == 7
+    with pytest.raises(ValueError, match="rows"):
+        stacked.subset([])
+
+
+def test_order_is_truthy_when_decreasing() -> None:
+    assert bool(sensitivity_order(sensitivity(ARM, PAPER_TARGET)))
+    assert not bool(sensitivity_order(sensitivity(ARM, [0.0, 0.0])))

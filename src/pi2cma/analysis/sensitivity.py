@@ -23,7 +23,7 @@ reachable targets (:func:`reachable_targets`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -98,6 +98,21 @@ class SensitivityResult:
     def n_joints(self) -> int:
         return int(self.lengths.shape[0])
 
+    def subset(self, rows: Any) -> SensitivityResult:
+        """The same analysis restricted to the targets ``rows`` (indices or a boolean mask)."""
+        index = np.asarray(rows)
+        if index.size == 0 or index.dtype.kind not in "iub":
+            raise ValueError(f"rows must be target indices or a mask selecting >= 1, got {rows!r}")
+        targets = self.targets[index]
+        if targets.ndim != 2 or targets.shape[0] < 1:
+            raise ValueError(f"rows must select at least one target, got {rows!r}")
+        return replace(
+            self,
+            targets=targets,
+            default_distance=self.default_distance[index],
+            perturbed_distance=self.perturbed_distance[index],
+        )
+
     def to_dict(self) -> dict[str, Any]:
         """Plain lists and floats, for ``summary.json``; the postures are left out."""
         return {
@@ -134,6 +149,10 @@ class SensitivityOrder:
     fraction_targets_decreasing: float
     order: tuple[int, ...]
 
+    def __bool__(self) -> bool:
+        """``bool(order)`` is ``order.decreasing`` (the summary claim "sensitivity order")."""
+        return self.decreasing
+
     def to_dict(self) -> dict[str, Any]:
         return {
             "per_joint": self.per_joint.tolist(),
@@ -150,6 +169,26 @@ class SensitivityStudy:
 
     paper: SensitivityResult
     grid: SensitivityResult
+
+    @classmethod
+    def from_result(
+        cls, result: SensitivityResult, reference: tuple[float, float] = PAPER_TARGET
+    ) -> SensitivityStudy:
+        """Split one result into the reference target and the rest (the grid).
+
+        The reference row is the first target equal to ``reference`` (to 1e-12 m), or row 0 if
+        none is; the grid is every other row (all rows, if there is only one).  This reads e.g.
+        ``sensitivity(task, vstack([PAPER_TARGET, reachable_targets(task)]))``.
+        """
+        if not isinstance(result, SensitivityResult):
+            raise TypeError(f"result must be a SensitivityResult, got {type(result).__name__}")
+        matches = np.flatnonzero(
+            np.all(np.abs(result.targets - np.asarray(reference)) <= 1e-12, axis=1)
+        )
+        row = int(matches[0]) if matches.size else 0
+        others = np.delete(np.arange(result.n_targets), row)
+        grid = result.subset(others) if others.size else result
+        return cls(paper=result.subset([row]), grid=grid)
 
     def to_dict(self) -> dict[str, Any]:
         return {

@@ -23,7 +23,12 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..analysis.exploration import check_exploration, mean_std, peak_updates
-from ..analysis.sensitivity import SensitivityStudy, paper_sensitivity
+from ..analysis.sensitivity import (
+    PAPER_TARGET,
+    SensitivityResult,
+    SensitivityStudy,
+    paper_sensitivity,
+)
 from ..core._validation import FloatArray, as_float_array, require_finite
 from ..tasks.reaching import ReachingArm
 from .style import COLORS, COLUMN_WIDTH, PAGE_WIDTH, joint_colors, new_figure, paper_style, save
@@ -522,30 +527,42 @@ def figure7(
 # Figure 8
 
 
-def draw_figure8(study: SensitivityStudy) -> Figure:
+def _as_study(sensitivity: SensitivityStudy | SensitivityResult) -> SensitivityStudy:
+    if isinstance(sensitivity, SensitivityStudy):
+        return sensitivity
+    if isinstance(sensitivity, SensitivityResult):
+        return SensitivityStudy.from_result(sensitivity)
+    raise TypeError(
+        "study must be a SensitivityStudy (see paper_sensitivity) or a SensitivityResult, "
+        f"got {type(sensitivity).__name__}"
+    )
+
+
+def draw_figure8(study: SensitivityStudy | SensitivityResult) -> Figure:
     """Figure 8: the perturbed postures with the targets, and the per-joint distance change.
 
     Parameters
     ----------
     study
-        :func:`pi2cma.analysis.sensitivity.paper_sensitivity`: the paper's target and a grid.
+        :func:`pi2cma.analysis.sensitivity.paper_sensitivity`: the paper's target and a grid;
+        or one :class:`SensitivityResult`, split by :meth:`SensitivityStudy.from_result` (the
+        first row equal to (0, 0.5) is the paper's target, the other rows the grid).
 
     Notes
     -----
     Left: the stretched arm (black) and the M postures with one joint at δ (coloured by the
-    perturbed joint), the grid targets (grey dots) and the paper's target (red star).  Right:
+    perturbed joint), the grid targets (grey dots) and the paper's target (black star).  Right:
     |d_perturbed − d_default| per perturbed joint for the paper's target, and μ ± σ over the grid.
     """
-    if not isinstance(study, SensitivityStudy):
-        raise TypeError(
-            f"study must be a SensitivityStudy (see paper_sensitivity), got {type(study).__name__}"
-        )
+    study = _as_study(study)
     paper, grid = study.paper, study.grid
     n_joints = paper.n_joints
     colors = joint_colors(n_joints)
     joints = np.arange(1, n_joints + 1)
     grid_mean, grid_std = mean_std(grid.difference, "grid difference")
     degrees = np.degrees(paper.perturbation)
+    target = paper.targets[0]
+    name = "paper target" if np.allclose(target, PAPER_TARGET, atol=1e-12) else "reference target"
 
     with paper_style():
         figure = new_figure(PAGE_WIDTH, 2.75)
@@ -587,7 +604,7 @@ def draw_figure8(study: SensitivityStudy) -> Figure:
             marker="*",
             ms=8,
             color=COLORS["goal"],
-            label="paper target",
+            label=name,
             zorder=4,
         )
         left.set_ylabel("y (m)")
@@ -626,7 +643,6 @@ def draw_figure8(study: SensitivityStudy) -> Figure:
             elinewidth=0.7,
             label=f"grid: μ ± σ over {grid.n_targets} targets",
         )
-        target = paper.targets[0]
         right.plot(
             joints,
             paper.difference[0],
@@ -634,13 +650,13 @@ def draw_figure8(study: SensitivityStudy) -> Figure:
             marker="o",
             ms=3.5,
             lw=1.0,
-            label=f"paper target ({target[0]:g}, {target[1]:g})",
+            label=f"{name} ({target[0]:g}, {target[1]:g})",
         )
         right.set_xticks(joints)
         right.set_xlabel("perturbed joint m")
         right.set_ylabel("|d$_{bent}$ − d$_{stretched}$| (m)")
         right.set_ylim(bottom=0)
-        right.set_title("change of the distance to the target", pad=3)
+        right.set_title("distance change per joint", pad=3)
         right.legend(loc="upper right")
     return figure
 
@@ -651,7 +667,7 @@ def _max_ticks(n: int) -> Any:
     return MaxNLocator(n)
 
 
-def figure8(study: SensitivityStudy, out_dir: str | Path) -> list[Path]:
+def figure8(study: SensitivityStudy | SensitivityResult, out_dir: str | Path) -> list[Path]:
     """Draw :func:`draw_figure8` and save ``fig8.png`` / ``fig8.pdf``; return the paths."""
     return save(draw_figure8(study), out_dir, "fig8")
 
@@ -663,10 +679,11 @@ def plot_reaching(
     history: HistoryLike,
     task: ReachingArm,
     out_dir: str | Path,
-    sensitivity: SensitivityStudy | None = None,
+    sensitivity: SensitivityStudy | SensitivityResult | None = None,
     covar_min: float = 0.1,
 ) -> list[Path]:
-    """Figures 5–8 under ``out_dir``; ``sensitivity`` defaults to ``paper_sensitivity(task)``.
+    """Figures 5–8 under ``out_dir``; ``sensitivity`` defaults to ``paper_sensitivity(task)``
+    (a plain :class:`SensitivityResult` is read as in :func:`draw_figure8`).
 
     Returns
     -------
