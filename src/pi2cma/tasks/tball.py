@@ -38,8 +38,9 @@ threads or the number of workers.  MuJoCo is imported only when a simulation is 
 from __future__ import annotations
 
 import math
+import os
 from concurrent.futures import Executor
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from typing import Any, ClassVar
 
@@ -161,7 +162,8 @@ class TBallConfig:
     duration: float = 1.0
     t_max: float = 4.0
     first_chunk: float = 0.9
-    chunk: float = 0.1
+    chunk: float = 0.05
+    miss_after: float = 0.1
     model_path: str | None = None
     n_threads: int = 1
     dmp_options: tuple[tuple[str, Any], ...] = field(default_factory=tuple)
@@ -171,7 +173,7 @@ class TBallConfig:
             pose = getattr(self, name)
             if len(pose) != len(JOINT_NAMES) or not all(math.isfinite(v) for v in pose):
                 raise ValueError(f"{name} must hold 7 finite joint angles (rad), got {pose}")
-        for name in ("duration", "t_max", "first_chunk", "chunk"):
+        for name in ("duration", "t_max", "first_chunk", "chunk", "miss_after"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be a finite number of seconds > 0, got {value}")
@@ -225,7 +227,7 @@ class _Simulator:
         first = round(config.first_chunk / self.dt)
         step = max(1, round(config.chunk / self.dt))
         self.boundaries = [*range(first, self.n_total, step), self.n_total]
-        self.miss_step = round((config.duration + 0.25) / self.dt)
+        self.miss_step = round((config.duration + config.miss_after) / self.dt)
 
     # -------------------------------------------------------------- per context
     def model(self, offset: float) -> Any:
@@ -377,7 +379,8 @@ class TBall:
     t_max
         Simulated time limit (s).
     n_threads
-        MuJoCo batch threads per call (results do not depend on it).
+        MuJoCo batch threads per in-process call (default: all CPUs; results do not depend
+        on it).  Pool workers use one thread each.
     executor
         Optional ``concurrent.futures.Executor`` (e.g. a ``ProcessPoolExecutor``): rollouts are
         split into chunks of ``pool_chunk`` and simulated by its workers.
@@ -404,7 +407,7 @@ class TBall:
         end_pose: Any = END_POSE,
         duration: float = 1.0,
         t_max: float = 4.0,
-        n_threads: int = 1,
+        n_threads: int | None = None,
         executor: Executor | None = None,
         pool_chunk: int = 10,
         model_path: str | None = None,
@@ -420,7 +423,7 @@ class TBall:
             duration=float(duration),
             t_max=float(t_max),
             model_path=model_path,
-            n_threads=int(n_threads),
+            n_threads=int(os.cpu_count() or 1) if n_threads is None else int(n_threads),
             dmp_options=tuple(sorted((dmp_options or {}).items())),
         )
         if not (math.isfinite(cost_dt) and 0 < cost_dt <= duration):
@@ -512,9 +515,10 @@ class TBall:
         if self.executor is None:
             landing = _simulator(self.config).simulate(flat, offset)["landing"]
         else:
+            single = replace(self.config, n_threads=1)  # one thread per worker process
             pieces = [flat[i : i + self.pool_chunk] for i in range(0, len(flat), self.pool_chunk)]
             futures = [
-                self.executor.submit(_simulate_landings, self.config, piece, offset)
+                self.executor.submit(_simulate_landings, single, piece, offset)
                 for piece in pieces
             ]
             landing = np.concatenate([f.result() for f in futures], axis=0)
