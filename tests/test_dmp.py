@@ -31,7 +31,9 @@ def test_minimum_jerk_boundary_conditions_and_derivatives() -> None:
     assert np.all(yd[~inside] == 0) and np.all(ydd[~inside] == 0)
     # analytic derivatives agree with finite differences
     step = times[1] - times[0]
-    np.testing.assert_allclose(np.gradient(y, step, axis=0)[inside][5:-5], yd[inside][5:-5], atol=1e-3)
+    np.testing.assert_allclose(
+        np.gradient(y, step, axis=0)[inside][5:-5], yd[inside][5:-5], atol=1e-3
+    )
     np.testing.assert_allclose(
         np.gradient(yd, step, axis=0)[inside][5:-5], ydd[inside][5:-5], atol=1e-2
     )
@@ -128,7 +130,8 @@ def test_trajectory_is_affine_in_the_weights(a: float, b: float, index: int) -> 
     y1, _, _ = dmp.trajectory(w1)
     y2, _, _ = dmp.trajectory(w2)
     y12, _, _ = dmp.trajectory(w1 + w2)
-    np.testing.assert_allclose(y12 - free, (y1 - free) + (y2 - free), atol=1e-9 * (1 + abs(a) + abs(b)))
+    tolerance = 1e-9 * (1 + abs(a) + abs(b))
+    np.testing.assert_allclose(y12 - free, (y1 - free) + (y2 - free), atol=tolerance)
 
 
 def test_basis_is_gated_and_normalised() -> None:

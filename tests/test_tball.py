@@ -1,4 +1,4 @@
-"""T-ball in MuJoCo: model, determinism, regression landings, cost, batching, a short learning run."""
+"""T-ball in MuJoCo: model, determinism, regression landings, cost, batching, learning."""
 
 from __future__ import annotations
 
@@ -13,9 +13,9 @@ import pytest
 
 pytest.importorskip("mujoco")
 
-import pi2cma  # noqa: E402
-from pi2cma.tasks.base import Task  # noqa: E402
-from pi2cma.tasks.tball import (  # noqa: E402
+import pi2cma
+from pi2cma.tasks.base import Task
+from pi2cma.tasks.tball import (
     BallHeightSchedule,
     TBall,
     distance_to_target,
