@@ -1,4 +1,4 @@
-"""Learning sessions: optimizer × task × schedule, vectorised across S sessions.
+"""Learning sessions: optimizer × task × schedule × evaluator, vectorised across S sessions.
 
 Each update u: the context is read from the schedule; the noise-free mean is rolled out (the
 evaluation rollout, whose total cost is the learning curve); K samples are drawn, rolled out and
@@ -6,21 +6,38 @@ told to the optimizer.  History index u is the distribution *used at* update u.
 
 Sessions are independent: session s draws from its own Generator, seeded with child s of
 ``SeedSequence(seed).spawn(S)``, so a session's numbers do not depend on how many sessions run
-beside it.
+beside it.  Rollouts run on an :class:`~pi2cma.evaluation.Evaluator` (in-process by default;
+process pool, any executor, Dask); every backend gives the same numbers.
+
+Checkpoints.  :class:`SessionRunner` keeps the complete state of a run — optimizer state with
+its RNG states, the next update index, the history so far and caller metadata (the
+configuration) — and writes it with :mod:`pi2cma.checkpoint` every ``every`` updates, at the end,
+and when SIGINT or SIGTERM arrives (at the end of the update in progress; a second signal stops
+at once).  :meth:`SessionRunner.resume` continues such a state to the same final history, bit
+for bit, as an uninterrupted run.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+import signal
+import threading
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from types import FrameType
 from typing import Any, Protocol
 
 import numpy as np
 
+from .checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from .core._validation import FloatArray
 from .core.optimizer import Optimizer
+from .evaluation import Evaluator, InlineEvaluator, Request, is_stochastic
 from .tasks.base import RolloutResult, Task
 
 OptimizerFactory = Callable[[FloatArray, Sequence[np.random.SeedSequence]], Optimizer]
+STATE_FORMAT = "pi2cma.runner/1"
 
 
 class ContextSchedule(Protocol):
@@ -35,6 +52,27 @@ class ContextSchedule(Protocol):
 def session_seeds(seed: int, n_sessions: int) -> list[np.random.SeedSequence]:
     """The seed of every session: the children of ``SeedSequence(seed)``."""
     return list(np.random.SeedSequence(seed).spawn(n_sessions))
+
+
+#: spawn-key branch of a session's seed used for rollout seeds (the optimizer uses the session
+#: seed itself through ``default_rng``, which never spawns, so the streams cannot overlap).
+ROLLOUT_BRANCH = 1
+
+
+def rollout_seeds(
+    sessions: Sequence[np.random.SeedSequence], update: int, n_rollouts: int
+) -> list[np.random.SeedSequence]:
+    """Seeds of the rollouts of update ``update``: for session s, rollout k (k = 0..K−1 the
+    samples, k = K the evaluation rollout of the mean), the SeedSequence with spawn key
+    ``session.spawn_key + (1, update, k)`` — what ``session.spawn`` would give along that path,
+    computed directly so that it does not depend on how many were spawned before (resume)."""
+    return [
+        np.random.SeedSequence(
+            s.entropy, spawn_key=(*s.spawn_key, ROLLOUT_BRANCH, update, k), pool_size=s.pool_size
+        )
+        for s in sessions
+        for k in range(n_rollouts)
+    ]
 
 
 class History:
@@ -85,6 +123,239 @@ def record_update(
         history.put(f"eval_{key}", update, np.asarray(value)[:, 0])
 
 
+@dataclass(frozen=True)
+class CheckpointPolicy:
+    """Where and when :class:`SessionRunner` writes checkpoints.
+
+    directory
+        The checkpoint folder (``latest.npz``, ``previous.npz``), e.g. ``RESULTS/checkpoints``.
+    every
+        Write after every ``every`` updates (0: only at the end and on SIGINT/SIGTERM).
+    on_signal
+        Catch SIGINT and SIGTERM (main thread only) to checkpoint and stop cleanly.
+    """
+
+    directory: Path
+    every: int = 0
+    on_signal: bool = True
+
+    def __post_init__(self) -> None:
+        if isinstance(self.every, bool) or not isinstance(self.every, int) or self.every < 0:
+            raise ValueError(f"checkpoint every must be an integer >= 0, got {self.every!r}")
+
+
+class RunInterrupted(KeyboardInterrupt):
+    """SIGINT/SIGTERM stopped a run after it wrote a checkpoint (``path``) at update ``update``."""
+
+    def __init__(self, signum: int, update: int, path: Path | None) -> None:
+        self.signum = signum
+        self.update = update
+        self.path = path
+        name = signal.Signals(signum).name
+        where = f"; checkpoint {str(path)!r}" if path is not None else ""
+        super().__init__(f"interrupted by {name} after update {update}{where}")
+
+
+class SessionRunner:
+    """S learning sessions of U updates, one :meth:`step` per update.
+
+    Parameters
+    ----------
+    task, make_optimizer, schedule, n_sessions, n_updates, seed
+        As for :func:`run_sessions`; ``make_optimizer(mean (S, M, B), seeds)`` builds the
+        batched optimizer.
+    evaluator
+        Where rollouts run (default :class:`~pi2cma.evaluation.InlineEvaluator`).  Not closed
+        by the runner.
+    checkpoint
+        Optional :class:`CheckpointPolicy`.
+    metadata
+        JSON-like data stored in every checkpoint (e.g. the resolved configuration);
+        :meth:`resume` refuses a checkpoint whose metadata differ.
+    """
+
+    def __init__(
+        self,
+        task: Task,
+        make_optimizer: OptimizerFactory,
+        schedule: ContextSchedule,
+        n_sessions: int,
+        n_updates: int,
+        seed: int = 0,
+        *,
+        evaluator: Evaluator | None = None,
+        checkpoint: CheckpointPolicy | None = None,
+        metadata: dict[str, Any] | None = None,
+    ) -> None:
+        if n_sessions < 1 or n_updates < 1:
+            raise ValueError(
+                f"n_sessions and n_updates must be >= 1, got {n_sessions} and {n_updates}"
+            )
+        self.task = task
+        self.schedule = schedule
+        self.n_sessions = int(n_sessions)
+        self.n_updates = int(n_updates)
+        self.seed = int(seed)
+        self.evaluator: Evaluator = evaluator or InlineEvaluator()
+        self.checkpoint = checkpoint
+        self.metadata = dict(metadata or {})
+        self._seeds = session_seeds(self.seed, self.n_sessions)
+        mean = np.broadcast_to(
+            task.initial_mean(), (self.n_sessions, task.n_dims, task.n_params)
+        ).copy()
+        self.optimizer = make_optimizer(mean, self._seeds)
+        self.history = History(self.n_sessions, self.n_updates)
+        self.update = 0
+        self._signal: int | None = None
+
+    # ------------------------------------------------------------------ stepping
+    @property
+    def done(self) -> bool:
+        return self.update >= self.n_updates
+
+    def step(self) -> None:
+        """Run update ``self.update`` (evaluation rollout, ask, rollouts, record, tell)."""
+        if self.done:
+            raise RuntimeError(f"all {self.n_updates} updates have run")
+        update = self.update
+        context = self.schedule(update)
+        mean = self.optimizer.mean[:, None]  # (S, 1, M, B)
+        samples = self.optimizer.ask()  # (S, K, M, B)
+        eval_seeds = sample_seeds = None
+        if is_stochastic(self.task):
+            n_samples = samples.shape[1]
+            seeds = rollout_seeds(self._seeds, update, n_samples + 1)
+            sample_seeds = [s for i, s in enumerate(seeds) if i % (n_samples + 1) != n_samples]
+            eval_seeds = seeds[n_samples :: n_samples + 1]
+        evaluation, rollouts = self.evaluator.evaluate_many(
+            self.task,
+            [Request(mean, context, eval_seeds), Request(samples, context, sample_seeds)],
+        )
+        record_update(
+            self.history, update, self.optimizer, context, self.schedule.key, evaluation, rollouts
+        )
+        self.optimizer.tell(samples, rollouts.costs)
+        self.update = update + 1
+
+    def run(self, progress: bool = False, description: str | None = None) -> dict[str, np.ndarray]:
+        """Run the remaining updates (checkpointing per the policy); return the history arrays."""
+        policy = self.checkpoint
+        with self._signals(policy is not None and policy.on_signal):
+            updates = range(self.update, self.n_updates)
+            for _ in _progress(updates, progress, description or self.task.name, self.update):
+                self.step()
+                if self._signal is not None:
+                    path = self.save() if policy is not None else None
+                    raise RunInterrupted(self._signal, self.update, path)
+                if policy is not None and policy.every and self.update % policy.every == 0:
+                    self.save()
+            if policy is not None and (not policy.every or self.update % policy.every):
+                self.save()
+        return self.history.arrays
+
+    # ------------------------------------------------------------------ state
+    @property
+    def state(self) -> dict[str, Any]:
+        """The complete state of the run (a checkpoint's content)."""
+        return {
+            "format": STATE_FORMAT,
+            "update": self.update,
+            "n_sessions": self.n_sessions,
+            "n_updates": self.n_updates,
+            "seed": self.seed,
+            "task": self.task.name,
+            "context_key": self.schedule.key,
+            "optimizer_class": type(self.optimizer).__qualname__,
+            "optimizer": self.optimizer.state,
+            "history": {key: value.copy() for key, value in self.history.arrays.items()},
+            "metadata": self.metadata,
+        }
+
+    def load_state(self, state: dict[str, Any]) -> None:
+        """Continue from ``state`` (from :attr:`state` of a runner built the same way)."""
+        if state.get("format") != STATE_FORMAT:
+            raise CheckpointError(f"not a runner state: format {state.get('format')!r}")
+        expected = {
+            "n_sessions": self.n_sessions,
+            "n_updates": self.n_updates,
+            "seed": self.seed,
+            "task": self.task.name,
+            "context_key": self.schedule.key,
+            "optimizer_class": type(self.optimizer).__qualname__,
+        }
+        for key, value in expected.items():
+            if state.get(key) != value:
+                raise CheckpointError(
+                    f"the checkpoint is of another run: {key} = {state.get(key)!r}, "
+                    f"this run has {value!r}"
+                )
+        if state.get("metadata", {}) != _jsonable(self.metadata):
+            raise CheckpointError(
+                "the checkpoint was written with another configuration "
+                f"({_first_difference(state.get('metadata', {}), _jsonable(self.metadata))})"
+            )
+        update = int(state["update"])
+        if not 0 <= update <= self.n_updates:
+            raise CheckpointError(f"checkpoint update {update} outside 0..{self.n_updates}")
+        self.optimizer = type(self.optimizer).from_state(state["optimizer"])
+        self.history.arrays = {k: np.array(v) for k, v in state["history"].items()}
+        self.update = update
+
+    def save(self) -> Path:
+        """Write a checkpoint now (atomically; the previous one is kept)."""
+        if self.checkpoint is None:
+            raise RuntimeError("this runner has no checkpoint policy")
+        return save_checkpoint(self.checkpoint.directory, self.state)
+
+    def resume(self) -> Path:
+        """Load the newest good checkpoint of the policy's folder; returns the file used."""
+        if self.checkpoint is None:
+            raise RuntimeError("this runner has no checkpoint policy")
+        state, path = load_checkpoint(self.checkpoint.directory)
+        self.load_state(state)
+        return path
+
+    # ------------------------------------------------------------------ signals
+    @contextmanager
+    def _signals(self, enabled: bool) -> Iterator[None]:
+        if not enabled or threading.current_thread() is not threading.main_thread():
+            yield
+            return
+        self._signal = None
+        previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+
+        def handler(signum: int, frame: FrameType | None) -> None:
+            if self._signal is not None:  # a second signal: stop now
+                raise KeyboardInterrupt
+            self._signal = signum
+
+        for s in previous:
+            signal.signal(s, handler)
+        try:
+            yield
+        finally:
+            for s, h in previous.items():
+                signal.signal(s, h)
+            self._signal = None
+
+
+def _jsonable(value: Any) -> Any:
+    """``value`` as it reads back from a checkpoint (tuples → {"__tuple__"}... are lists)."""
+    import json
+
+    from .checkpoint import _flatten
+
+    return json.loads(json.dumps(_flatten(value, {}, "")))
+
+
+def _first_difference(a: Any, b: Any, path: str = "") -> str:
+    if isinstance(a, dict) and isinstance(b, dict):
+        for key in sorted(set(a) | set(b)):
+            if a.get(key) != b.get(key):
+                return _first_difference(a.get(key), b.get(key), f"{path}.{key}" if path else key)
+    return f"{path or 'value'}: checkpoint {a!r}, now {b!r}"
+
+
 def run_sessions(
     task: Task,
     make_optimizer: OptimizerFactory,
@@ -94,6 +365,11 @@ def run_sessions(
     seed: int = 0,
     progress: bool = False,
     description: str | None = None,
+    *,
+    evaluator: Evaluator | None = None,
+    checkpoint: CheckpointPolicy | None = None,
+    resume: bool = False,
+    metadata: dict[str, Any] | None = None,
 ) -> dict[str, np.ndarray]:
     """Run S learning sessions of U updates, batched; return the history arrays.
 
@@ -101,25 +377,37 @@ def run_sessions(
     ``cost`` (S, U), ``exploration`` (S, U, M), ``mean`` (S, U, M, B), ``rollout_costs``
     (S, U, K), ``schedule.key`` (U, ...), every rollout record (S, U, K, ...) and
     ``eval_<key>`` (S, U, ...) for the evaluation rollout's record.
+
+    ``evaluator`` chooses where rollouts run (results do not depend on it); ``checkpoint``
+    writes resumable state; ``resume=True`` first loads the newest good checkpoint of
+    ``checkpoint.directory`` (which must exist).  See :class:`SessionRunner`.
     """
-    if n_sessions < 1 or n_updates < 1:
-        raise ValueError(f"n_sessions and n_updates must be >= 1, got {n_sessions} and {n_updates}")
-    mean = np.broadcast_to(task.initial_mean(), (n_sessions, task.n_dims, task.n_params)).copy()
-    optimizer = make_optimizer(mean, session_seeds(seed, n_sessions))
-    history = History(n_sessions, n_updates)
-    for update in _progress(range(n_updates), progress, description or task.name):
-        context = schedule(update)
-        evaluation = task.rollout(optimizer.mean[:, None], context)
-        samples = optimizer.ask()
-        rollouts = task.rollout(samples, context)
-        record_update(history, update, optimizer, context, schedule.key, evaluation, rollouts)
-        optimizer.tell(samples, rollouts.costs)
-    return history.arrays
+    runner = SessionRunner(
+        task,
+        make_optimizer,
+        schedule,
+        n_sessions,
+        n_updates,
+        seed,
+        evaluator=evaluator,
+        checkpoint=checkpoint,
+        metadata=metadata,
+    )
+    if resume:
+        runner.resume()
+    return runner.run(progress=progress, description=description)
 
 
-def _progress(iterable: range, enabled: bool, description: str) -> Any:
+def _progress(iterable: range, enabled: bool, description: str, initial: int = 0) -> Any:
     if not enabled:
         return iterable
     from tqdm.auto import tqdm
 
-    return tqdm(iterable, desc=description, unit="update", leave=False)
+    return tqdm(
+        iterable,
+        desc=description,
+        unit="update",
+        leave=False,
+        initial=initial,
+        total=initial + len(iterable),
+    )

@@ -1,0 +1,83 @@
+"""How rollouts run (DESIGN.md "Evaluation backends").
+
+* :class:`InlineEvaluator` — one vectorised ``task.rollout`` call in this process (default);
+* :class:`ProcessPoolEvaluator` — chunks on a ``concurrent.futures.ProcessPoolExecutor``;
+* :class:`ExecutorEvaluator` — chunks on any ``concurrent.futures.Executor``;
+* :class:`DaskEvaluator` — chunks as tasks on a Dask cluster (extra ``pi2cma[dask]``).
+
+All give bit-identical results (see :mod:`pi2cma.evaluation.base`).  :func:`make_evaluator`
+builds one from the ``[evaluation]`` options of a configuration.
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import Executor
+from typing import Any, Literal
+
+from .base import (
+    Evaluator,
+    Granularity,
+    Request,
+    chunk_bounds,
+    default_chunk_size,
+    is_stochastic,
+    merge_results,
+    split_requests,
+)
+from .inline import InlineEvaluator
+from .pool import ExecutorEvaluator, ProcessPoolEvaluator
+
+ExecutorKind = Literal["inline", "process", "dask"]
+EXECUTORS: tuple[str, ...] = ("inline", "process", "dask")
+
+
+def make_evaluator(
+    executor: ExecutorKind | Executor | Evaluator | Any = "inline",
+    workers: int | None = None,
+    scheduler: str | None = None,
+    chunk_size: int | None = None,
+    granularity: Granularity = "session",
+) -> Evaluator:
+    """An evaluator from a name (``"inline"``, ``"process"``, ``"dask"``), an existing
+    :class:`Evaluator`, a ``concurrent.futures.Executor`` or a ``distributed.Client``."""
+    if isinstance(executor, Evaluator):
+        return executor
+    if isinstance(executor, Executor):
+        return ExecutorEvaluator(executor, workers, chunk_size, granularity)
+    if type(executor).__name__ == "Client" and hasattr(executor, "scheduler_info"):
+        from .dask_backend import DaskEvaluator
+
+        return DaskEvaluator(client=executor, chunk_size=chunk_size, granularity=granularity)
+    if executor == "inline":
+        return InlineEvaluator()
+    if executor == "process":
+        return ProcessPoolEvaluator(workers, chunk_size, granularity)
+    if executor == "dask":
+        from .dask_backend import DaskEvaluator
+
+        return DaskEvaluator(
+            scheduler=scheduler, workers=workers, chunk_size=chunk_size, granularity=granularity
+        )
+    allowed = ", ".join(repr(e) for e in EXECUTORS)
+    raise ValueError(
+        f"executor must be one of {allowed}, a concurrent.futures.Executor or a "
+        f"distributed.Client, got {executor!r}"
+    )
+
+
+__all__ = [
+    "EXECUTORS",
+    "Evaluator",
+    "ExecutorEvaluator",
+    "ExecutorKind",
+    "Granularity",
+    "InlineEvaluator",
+    "ProcessPoolEvaluator",
+    "Request",
+    "chunk_bounds",
+    "default_chunk_size",
+    "is_stochastic",
+    "make_evaluator",
+    "merge_results",
+    "split_requests",
+]
