@@ -19,6 +19,7 @@ from ._validation import (
 from .config import Bound, CovarCenter, CovarUpdate, Projection, Temporal, UpdateConfig, Weighting
 from .covariance import exploration_magnitude
 from .paths import PathState
+from ._nonfinite import NONFINITE, NonFinite, replace_nonfinite
 from .update import UpdateInfo, update_unchecked, validate_update_inputs
 
 RngLike = int | np.random.Generator | np.random.SeedSequence | None
@@ -105,6 +106,11 @@ class Optimizer:
     rng
         Seed, ``SeedSequence`` or Generator (for S sessions: one seed, split by
         ``SeedSequence.spawn``, or one per session).  Its state is part of :attr:`state`.
+    nonfinite
+        What :meth:`tell` does with NaN/±inf costs: ``"raise"`` (default) a ``ValueError``;
+        ``"worst"`` replace each by the worst finite cost of its update and time step (over
+        the K rollouts) and warn (``RuntimeWarning``); all K non-finite at a step still raises.
+        The pure :func:`~pi2cma.core.update.update` always raises.
 
     The remaining keywords are the fields of :class:`~pi2cma.core.config.UpdateConfig`.
     """
@@ -134,6 +140,7 @@ class Optimizer:
         episodic: bool = False,
         covar_center: CovarCenter = "old",
         rng: RngLike | Sequence[RngLike] = None,
+        nonfinite: NonFinite = "raise",
     ) -> None:
         self._config = UpdateConfig(
             weighting=weighting,
@@ -188,6 +195,9 @@ class Optimizer:
             self._paths = PathState.initial(self._mean.shape[:-1], n_params)
         self._n_updates = 0
         self._last_info: UpdateInfo | None = None
+        if nonfinite not in NONFINITE:
+            raise ValueError(f"nonfinite must be 'raise' or 'worst', got {nonfinite!r}")
+        self._nonfinite: NonFinite = nonfinite
 
     # ------------------------------------------------------------------ read-only state
     @property
@@ -260,6 +270,8 @@ class Optimizer:
         """
         samples_a = as_float_array("samples", samples)
         costs_a = as_float_array("costs", costs)
+        if self._nonfinite == "worst" and costs_a.ndim >= len(self._batch_shape) + 1:
+            costs_a = replace_nonfinite(costs_a, len(self._batch_shape))
         validate_update_inputs(
             self._mean,
             self._covar,
@@ -305,6 +317,7 @@ class Optimizer:
             "bit_generator": [type(g.bit_generator).__name__ for g in self._generators],
             "paths": paths,
             "n_updates": self._n_updates,
+            "nonfinite": self._nonfinite,
         }
 
     @classmethod
@@ -337,6 +350,7 @@ class Optimizer:
                 )
             opt._n_updates = int(state["n_updates"])
             opt._last_info = None
+            opt._nonfinite = state.get("nonfinite", "raise")
         except (KeyError, TypeError, AttributeError) as error:
             raise ValueError(f"state is not a complete optimizer state: {error!r}") from error
         return opt
