@@ -209,3 +209,14 @@ def test_reduced_learning_improves_the_cost(task: TBall) -> None:
     last = task.rollout(optimizer.mean[None], 0.0)
     assert first > 1.5  # far from the target
     assert last.costs.sum() < 0.5 * first
+
+
+def test_matplotlib_swing_drawing_needs_no_gl(task: TBall, swings: np.ndarray) -> None:
+    from pi2cma.tasks.tball_render import render_swing
+
+    swing = render_swing(task, swings[0], n_frames=2, width=320, height=160, backend="matplotlib")
+    assert swing.backend == "matplotlib"
+    assert swing.frames.shape == (2, 160, 320, 3) and swing.frames.dtype == np.uint8
+    assert not np.array_equal(swing.frames[0], swing.frames[1])  # the arm moved
+    with pytest.raises(ValueError, match=r"weights must have shape \(M, B\)"):
+        render_swing(task, np.zeros((7, 2)))
