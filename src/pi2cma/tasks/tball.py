@@ -6,7 +6,8 @@ strip y ∈ [−1.5, −1.0] m of the floor (robot base at the origin, the robot
 Policy
     A 7-D :class:`~pi2cma.policies.dmp.DMP` with B = 3 weights per joint, from the start pose to
     the end pose in τ = 1 s; θ_init fits the 1 s minimum-jerk movement between them.  The
-    initial swing is too fast: its ball lands ≈ 0.9 m beyond the far edge of the target.
+    initial swing is too fast: its ball lands at y ≈ −3.34 m, 1.8 m beyond the far edge of the
+    target (cost ≈ 1.94).  Lowering the ball by 5 cm makes the same swing land at y ≈ −0.83.
 Physics (``assets/tball.xml``)
     1 ms steps, ``implicitfast``; each joint tracks the DMP's desired angle and velocity with a
     position (kp) plus a velocity (kv) actuator; gravity compensation on the arm.  The bat–ball
@@ -15,16 +16,21 @@ Physics (``assets/tball.xml``)
     parameters.  The rollout stops at the ball's first floor contact (the step at which its
     centre comes within one radius of the floor; the landing point is linearly interpolated
     between the two steps around it, so that it varies continuously), when the ball still rests
-    on the tee after the swing, or at ``t_max``.  Only the bat, ball, tee and floor collide.
+    on the tee 0.1 s after τ (a miss: the landing is the tee's x, y), or at ``t_max`` (the
+    ball's x, y then).  Only the bat, ball, tee and floor collide (the arm passes through the
+    tee and the ball).
 Cost (Appendix A, eqs 1–2), on N = τ / cost_dt = 100 steps of 10 ms
     r_i = w_a Σ_d q̈_d(t_i)² / N with q̈ the DMP's desired joint accelerations in rad/s², and
     φ = distance (m) from the landing point to the target area (0 inside), added to the last
-    step.  **Scaling**: the paper's w_a = 0.01 belongs to the CBi's SL units; with our model and
-    rad/s² it makes the acceleration term of the initial swing ≈ 6, far above the distance term
-    (≈ 1), and the learner trades landing distance for smoothness (parks the ball at or short of
-    the near edge).  We use w_a = 1e-3 (``acceleration_weight``): the term stays "quite high"
-    (≈ 0.6 for the initial swing, ≈ 0.2 for a swing that reaches the target), so costs do not
-    converge to 0, but it is below the distance term, so landing in the target dominates.
+    step.  **Scaling**: the paper's w_a = 0.01 belongs to the CBi's SL units.  With our model
+    and rad/s², w_a = 0.01 makes the acceleration term of the initial swing ≈ 0.97, as large as
+    the distance term; in a 40-update session (seed 0) the learner then keeps trading landing
+    distance for smoothness: first landing in the target only at update 13, and from update 34
+    on exploration grows again and the ball leaves the target (a pilot with a faster swing had
+    ≈ 2.7 and parked the ball at the near edge).  We use w_a = 1e-3 (``acceleration_weight``):
+    the term is ≈ 0.10 for the initial swing and stays ≈ 0.10 for learned swings, so the costs
+    level off at ≈ 0.1 instead of 0 (the paper's "costs do not converge as close to 0"), but
+    landing in the target dominates: seeds 0 and 1 first land in it at updates 7 and 10.
 Context
     The ball-height offset in m (0, or −0.05 when the ball and tee are lowered after update 20,
     :class:`BallHeightSchedule`).  The optimizer never sees it.

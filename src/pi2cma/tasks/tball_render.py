@@ -92,7 +92,6 @@ def _render_matplotlib(task: TBall, weights: NDArray[np.float64], context: float
 
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
-    import mujoco
 
     simulator = _simulator(task.config)
     model = simulator.model(context)
@@ -130,7 +129,6 @@ def _render_matplotlib(task: TBall, weights: NDArray[np.float64], context: float
         fig.canvas.draw()
         frames.append(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())  # type: ignore[attr-defined]
         plt.close(fig)
-    del mujoco
     return np.stack(frames)
 
 
