@@ -1,0 +1,470 @@
+"""CMAES: one update against a textbook transcription of Hansen's tutorial; agreement with pycma.
+
+The textbook twin below is written from the tutorial (2016), one sample at a time with plain
+loops, and computes its own constants — it shares no code with ``pi2cma.core.cmaes``.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import pickle
+from collections.abc import Callable
+
+import cma
+import numpy as np
+import pytest
+
+import pi2cma
+from pi2cma.core.cmaes import CMAES, cmaes_weights, default_population_size
+
+# ----------------------------------------------------------------------------- textbook twin
+
+
+def textbook_constants(n: int, lam: int, active: bool) -> dict[str, object]:
+    """Table 1 of the tutorial, eqs (48)–(58), spelled out."""
+    mu = lam // 2
+    raw = [math.log((lam + 1) / 2) - math.log(i) for i in range(1, lam + 1)]  # eq (49)
+    pos = [w for w in raw if w > 0]
+    neg = [w for w in raw if w < 0]
+    mu_eff = sum(pos) ** 2 / sum(w * w for w in pos)
+    c_sigma = (mu_eff + 2) / (n + mu_eff + 5)  # eq (55)
+    d_sigma = 1 + 2 * max(0.0, math.sqrt((mu_eff - 1) / (n + 1)) - 1) + c_sigma
+    c_c = (4 + mu_eff / n) / (n + 4 + 2 * mu_eff / n)  # eq (56)
+    alpha_cov = 2.0
+    c_1 = alpha_cov / ((n + 1.3) ** 2 + mu_eff)  # eq (57)
+    c_mu = min(
+        1 - c_1, alpha_cov * (mu_eff - 2 + 1 / mu_eff) / ((n + 2) ** 2 + alpha_cov * mu_eff / 2)
+    )  # eq (58)
+    weights = []
+    for w in raw:
+        if w >= 0:
+            weights.append(w / sum(pos))
+        elif active:
+            mu_eff_neg = sum(neg) ** 2 / sum(v * v for v in neg)
+            alpha = min(
+                1 + c_1 / c_mu,  # eq (50)
+                1 + 2 * mu_eff_neg / (mu_eff + 2),  # eq (51)
+                (1 - c_1 - c_mu) / (n * c_mu),  # eq (52)
+            )
+            weights.append(alpha * w / sum(abs(v) for v in neg))  # eq (53)
+        else:
+            weights.append(0.0)
+    chi_n = math.sqrt(n) * (1 - 1 / (4 * n) + 1 / (21 * n * n))
+    return {
+        "mu": mu,
+        "weights": weights,
+        "mu_eff": mu_eff,
+        "c_sigma": c_sigma,
+        "d_sigma": d_sigma,
+        "c_c": c_c,
+        "c_1": c_1,
+        "c_mu": c_mu,
+        "chi_n": chi_n,
+    }
+
+
+def textbook_update(
+    m: np.ndarray,
+    sigma: float,
+    c: np.ndarray,
+    p_sigma: np.ndarray,
+    p_c: np.ndarray,
+    g: int,
+    xs: np.ndarray,
+    fs: np.ndarray,
+    active: bool,
+) -> tuple[np.ndarray, float, np.ndarray, np.ndarray, np.ndarray]:
+    """One generation g → g + 1 of the tutorial's CMA-ES from the sampled xs (λ, n), costs fs."""
+    n = m.size
+    lam = len(xs)
+    k = textbook_constants(n, lam, active)
+    weights: list[float] = k["weights"]  # type: ignore[assignment]
+    mu: int = k["mu"]  # type: ignore[assignment]
+    mu_eff, c_sigma, d_sigma = float(k["mu_eff"]), float(k["c_sigma"]), float(k["d_sigma"])  # type: ignore[arg-type]
+    c_c, c_1, c_mu, chi_n = float(k["c_c"]), float(k["c_1"]), float(k["c_mu"]), float(k["chi_n"])  # type: ignore[arg-type]
+    eigenvalues, b = np.linalg.eigh(c)
+    c_inv_sqrt = b @ np.diag(1 / np.sqrt(eigenvalues)) @ b.T
+    ranked = sorted(range(lam), key=lambda i: (fs[i], i))
+    ys = [(xs[i] - m) / sigma for i in ranked]  # y_{i:λ}
+    y_w = sum(weights[i] * ys[i] for i in range(mu))  # eq (41)
+    m_new = m + 1.0 * sigma * y_w  # eq (42)
+    p_sigma = (1 - c_sigma) * p_sigma + math.sqrt(c_sigma * (2 - c_sigma) * mu_eff) * (
+        c_inv_sqrt @ y_w
+    )  # eq (43)
+    sigma_new = sigma * math.exp(c_sigma / d_sigma * (np.linalg.norm(p_sigma) / chi_n - 1))  # (44)
+    h_sigma = (
+        1.0
+        if np.linalg.norm(p_sigma) / math.sqrt(1 - (1 - c_sigma) ** (2 * (g + 1)))
+        < (1.4 + 2 / (n + 1)) * chi_n
+        else 0.0
+    )
+    p_c = (1 - c_c) * p_c + h_sigma * math.sqrt(c_c * (2 - c_c) * mu_eff) * y_w  # eq (45)
+    w_circ = []
+    for i in range(lam):  # eq (46)
+        if weights[i] >= 0:
+            w_circ.append(weights[i])
+        else:
+            w_circ.append(weights[i] * n / float(np.linalg.norm(c_inv_sqrt @ ys[i]) ** 2))
+    delta = (1 - h_sigma) * c_c * (2 - c_c)
+    c_new = (1 + c_1 * delta - c_1 - c_mu * sum(weights)) * c + c_1 * np.outer(p_c, p_c)
+    for i in range(lam):  # eq (47)
+        c_new = c_new + c_mu * w_circ[i] * np.outer(ys[i], ys[i])
+    return m_new, sigma_new, c_new, p_sigma, p_c
+
+
+def random_spd(rng: np.random.Generator, n: int) -> np.ndarray:
+    a = rng.standard_normal((n, n))
+    return a @ a.T / n + 0.3 * np.eye(n)
+
+
+def prepared(opt: CMAES, rng: np.random.Generator, g: int, path_scale: float = 0.5) -> CMAES:
+    """The optimizer with a random (non-trivial) state: C, σ, p_σ, p_c and generation g."""
+    state = opt.state
+    shape = state["path_sigma"].shape
+    n = shape[-1]
+    state["c_matrix"] = np.array(
+        [random_spd(rng, n) for _ in range(int(np.prod(shape[:-1])))]
+    ).reshape((*shape, n))
+    state["sigma"] = 0.3 + rng.random(shape[:-1])
+    state["path_sigma"] = path_scale * rng.standard_normal(shape)
+    state["path_c"] = 0.5 * rng.standard_normal(shape)
+    state["generation"] = g
+    return CMAES.from_state(state)
+
+
+@pytest.mark.parametrize("active", [False, True])
+@pytest.mark.parametrize("path_scale", [0.5, 10.0])  # h_σ = 1 and h_σ = 0
+def test_single_update_matches_textbook(active: bool, path_scale: float) -> None:
+    rng = np.random.default_rng(1)
+    n = 7
+    mean = rng.standard_normal((1, n))
+    opt = prepared(CMAES(mean, 1.0, n_samples=12, active=active, rng=3), rng, 4, path_scale)
+    before = opt.state
+    samples = opt.ask()
+    costs = rng.random(12)
+    opt.tell(samples, costs)
+    m, s, c, ps, pc = textbook_update(
+        before["mean"][0],
+        float(before["sigma"][0]),
+        before["c_matrix"][0],
+        before["path_sigma"][0],
+        before["path_c"][0],
+        4,
+        samples[:, 0, :],
+        costs,
+        active,
+    )
+    np.testing.assert_allclose(opt.mean[0], m, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(opt.sigma[0], s, rtol=1e-12)
+    np.testing.assert_allclose(opt.c_matrix[0], c, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(opt.path_sigma[0], ps, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(opt.path_c[0], pc, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(opt.covar[0], s**2 * c, rtol=0, atol=1e-12)
+    # the h_σ = 0 branch is really exercised: p_c lost its y_w term
+    k = textbook_constants(n, 12, active)
+    stalled = np.allclose(pc, (1 - float(k["c_c"])) * before["path_c"][0])  # type: ignore[arg-type]
+    assert stalled == (path_scale > 1)
+
+
+def test_ask_is_mean_plus_sigma_b_d_z() -> None:
+    rng = np.random.default_rng(2)
+    opt = prepared(CMAES(np.zeros((1, 5)), 1.0, rng=11), rng, 0)
+    clone = CMAES.from_state(opt.state)
+    z = np.random.default_rng(11).standard_normal((opt.n_samples, 1, 5))[:, 0]
+    eigenvalues, b = np.linalg.eigh(opt.c_matrix[0])
+    expected = opt.mean[0] + opt.sigma[0] * (b @ np.diag(np.sqrt(eigenvalues)) @ z.T).T  # (40)
+    np.testing.assert_allclose(clone.ask()[:, 0, :], expected, rtol=0, atol=1e-12)
+
+
+def test_sessions_and_per_dimension_match_textbook() -> None:
+    """(S, M, B) with joint=False: every (session, dimension) is its own textbook CMA-ES."""
+    rng = np.random.default_rng(5)
+    n_sessions, n_dims, n_params = 2, 3, 4
+    opt = CMAES(
+        rng.standard_normal((n_sessions, n_dims, n_params)),
+        0.5,
+        joint=False,
+        active=True,
+        rng=[7, 8],
+    )
+    opt = prepared(opt, rng, 2)
+    before = opt.state
+    samples = opt.ask()
+    assert samples.shape == (n_sessions, opt.n_samples, n_dims, n_params)
+    costs = rng.random((n_sessions, opt.n_samples, 6))  # per-time-step costs are summed
+    opt.tell(samples, costs)
+    for s in range(n_sessions):
+        for d in range(n_dims):
+            m, sig, c, _, _ = textbook_update(
+                before["mean"][s, d],
+                float(before["sigma"][s, d]),
+                before["c_matrix"][s, d],
+                before["path_sigma"][s, d],
+                before["path_c"][s, d],
+                2,
+                samples[s, :, d],
+                costs[s].sum(axis=1),
+                True,
+            )
+            np.testing.assert_allclose(opt.mean[s, d], m, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(opt.sigma[s, d], sig, rtol=1e-12)
+            np.testing.assert_allclose(opt.c_matrix[s, d], c, rtol=0, atol=1e-12)
+    assert opt.exploration.shape == (n_sessions, n_dims)
+    assert opt.covar.shape == (n_sessions, n_dims, n_params, n_params)
+
+
+def test_joint_over_dimensions_is_one_gaussian() -> None:
+    """joint=True with M = 3, B = 2 is the textbook CMA-ES of the flattened 6-vector."""
+    rng = np.random.default_rng(6)
+    opt = prepared(CMAES(rng.standard_normal((3, 2)), 0.2, rng=1), rng, 1)
+    assert opt.n_samples == default_population_size(6) == 9
+    before = opt.state
+    samples = opt.ask()
+    costs = rng.random(9)
+    opt.tell(samples, costs)
+    m, sig, c, _, _ = textbook_update(
+        before["mean"].reshape(-1),
+        float(before["sigma"][0]),
+        before["c_matrix"][0],
+        before["path_sigma"][0],
+        before["path_c"][0],
+        1,
+        samples.reshape(9, 6),
+        costs,
+        False,
+    )
+    np.testing.assert_allclose(opt.mean.reshape(-1), m, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(opt.covar[0], sig**2 * c, rtol=0, atol=1e-12)
+    blocks = opt.marginal_covar
+    assert blocks.shape == (3, 2, 2)
+    for d in range(3):
+        np.testing.assert_allclose(blocks[d], opt.covar[0][2 * d : 2 * d + 2, 2 * d : 2 * d + 2])
+    np.testing.assert_allclose(opt.exploration, np.linalg.eigvalsh(blocks)[:, -1])
+
+
+@pytest.mark.parametrize("lam,n", [(10, 10), (14, 30), (9, 6), (25, 4)])
+def test_weights_and_constants_match_pycma(lam: int, n: int) -> None:
+    """Eqs (49)–(53) against pycma's RecombinationWeights given our c_1 and c_μ."""
+    weights, mu_eff, constants = cmaes_weights(lam, n, active=True)
+    reference = cma.recombination_weights.RecombinationWeights(lam)
+    assert mu_eff == pytest.approx(reference.mueff, rel=1e-12)
+    reference.finalize_negative_weights(n, float(constants.c_1), float(constants.c_mu))
+    np.testing.assert_allclose(weights, np.asarray(reference), rtol=1e-12, atol=1e-15)
+    positive, _, _ = cmaes_weights(lam, n, active=False)
+    assert positive.sum() == pytest.approx(1.0) and positive.min() == 0.0
+    np.testing.assert_allclose(positive[: lam // 2], weights[: lam // 2])
+    # cc as in pycma; c_σ follows the tutorial's eq (55), pycma uses n + μ_eff + 3
+    assert float(constants.c_c) == pytest.approx((4 + mu_eff / n) / (n + 4 + 2 * mu_eff / n))
+    assert float(constants.c_sigma) == pytest.approx((mu_eff + 2) / (n + mu_eff + 5))
+
+
+def test_cost_ranking_invariance() -> None:
+    """Only the order of the costs matters: a monotone transform gives the same update."""
+    rng = np.random.default_rng(9)
+    a = CMAES(np.ones((1, 4)), 1.0, active=True, rng=2)
+    b = CMAES.from_state(a.state)
+    for _ in range(5):
+        samples = a.ask()
+        np.testing.assert_array_equal(samples, b.ask())
+        costs = np.sum(samples[:, 0] ** 2, axis=1) + rng.random(a.n_samples) * 0.01
+        a.tell(samples, costs)
+        b.tell(samples, 3.0 * np.exp(costs) + 7.0)
+    np.testing.assert_array_equal(a.mean, b.mean)
+    np.testing.assert_array_equal(a.covar, b.covar)
+
+
+# ----------------------------------------------------------------------------- state
+
+
+def run(opt: CMAES, updates: int) -> list[np.ndarray]:
+    history = []
+    for _ in range(updates):
+        samples = opt.ask()
+        flat = samples.reshape((*samples.shape[:-2], -1))
+        opt.tell(samples, np.sum(flat**2, axis=-1) + flat[..., 0])
+        history.append(samples)
+    return history
+
+
+@pytest.mark.parametrize("active", [False, True])
+def test_state_round_trip_continues_identically(active: bool) -> None:
+    original = CMAES(np.full((2, 3), 2.0), 0.5, active=active, covar_max=4.0, rng=123)
+    run(original, 7)
+    state = original.state
+    restored = CMAES.from_state(pickle.loads(pickle.dumps(copy.deepcopy(state))))
+    assert restored.n_updates == original.n_updates == 7
+    a, b = run(original, 6), run(restored, 6)
+    for x, y in zip(a, b, strict=True):
+        np.testing.assert_array_equal(x, y)
+    for name in ("mean", "covar", "sigma", "path_sigma", "path_c"):
+        np.testing.assert_array_equal(getattr(original, name), getattr(restored, name))
+    # the saved state was not aliased by the optimizer
+    np.testing.assert_array_equal(state["mean"], CMAES.from_state(state).mean)
+    assert not np.array_equal(state["mean"], original.mean)
+
+
+def test_batched_sessions_equal_separate_runs() -> None:
+    batched = CMAES(np.ones((3, 1, 5)), 1.0, rng=[10, 11, 12])
+    separate = [CMAES(np.ones((1, 5)), 1.0, rng=seed) for seed in (10, 11, 12)]
+    a = run(batched, 20)
+    b = [run(opt, 20) for opt in separate]
+    for s in range(3):
+        np.testing.assert_allclose(a[-1][s], b[s][-1], rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(batched.covar[s], separate[s].covar, rtol=1e-9, atol=1e-14)
+
+
+def test_bounds_hold_on_exploration_covariance() -> None:
+    opt = CMAES(np.full((1, 6), 3.0), 1.0, covar_min=0.05, covar_max=0.5, rng=4)
+    run(opt, 40)
+    eigenvalues = np.linalg.eigvalsh(opt.covar)
+    assert eigenvalues.min() >= 0.05 * (1 - 1e-9) and eigenvalues.max() <= 0.5 * (1 + 1e-9)
+    free = CMAES(np.full((1, 6), 3.0), 1.0, rng=4)
+    run(free, 40)
+    assert np.linalg.eigvalsh(free.covar).min() < 0.05  # the bound was active
+
+
+def test_bad_input_raises_value_error_naming_argument() -> None:
+    with pytest.raises(ValueError, match="mean"):
+        CMAES(np.zeros(4))
+    with pytest.raises(ValueError, match="covar_min"):
+        CMAES(np.zeros((1, 4)), covar_min=2.0, covar_max=1.0)
+    with pytest.raises(ValueError, match="n_samples"):
+        CMAES(np.zeros((1, 4)), n_samples=1)
+    with pytest.raises(ValueError, match="covar"):
+        CMAES(np.zeros((2, 4)), np.ones((3, 3)))
+    with pytest.raises(ValueError, match="covar"):
+        CMAES(np.zeros((1, 2)), np.array([[1.0, 2.0], [2.0, 1.0]]))  # not positive definite
+    with pytest.raises(ValueError, match="sigma"):
+        CMAES(np.zeros((1, 4)), sigma=-1.0)
+    opt = CMAES(np.zeros((1, 4)), rng=0)
+    samples = opt.ask()
+    with pytest.raises(ValueError, match="samples"):
+        opt.tell(samples[:-1], np.zeros(opt.n_samples - 1))
+    with pytest.raises(ValueError, match="costs"):
+        opt.tell(samples, np.zeros(opt.n_samples + 1))
+    costs = np.zeros(opt.n_samples)
+    costs[2] = np.nan
+    with pytest.raises(ValueError, match="costs"):
+        opt.tell(samples, costs)
+    with pytest.raises(ValueError, match="c_matrix"):
+        state = opt.state
+        state["c_matrix"] = np.eye(3)
+        CMAES.from_state(state)
+
+
+def test_full_initial_covariance_and_default_sigma() -> None:
+    full = random_spd(np.random.default_rng(0), 6)
+    opt = CMAES(np.zeros((2, 3)), full, rng=0)
+    np.testing.assert_allclose(opt.covar[0], full, rtol=1e-12)
+    assert opt.sigma[0] == pytest.approx(np.sqrt(np.trace(full) / 6))
+    iso = CMAES(np.zeros((1, 3)), 0.25)
+    assert iso.sigma[0] == pytest.approx(0.5)
+    np.testing.assert_allclose(iso.c_matrix[0], np.eye(3))
+    assert pi2cma.CMAES is CMAES
+
+
+# ----------------------------------------------------------------------------- pycma agreement
+
+TARGET = 1e-8
+
+
+def _sphere(x: np.ndarray) -> np.ndarray:
+    return np.sum(x**2, axis=-1)
+
+
+def _ellipsoid(x: np.ndarray) -> np.ndarray:
+    n = x.shape[-1]
+    return np.sum(10.0 ** (6.0 * np.arange(n) / (n - 1)) * x**2, axis=-1)
+
+
+def _rosenbrock(x: np.ndarray) -> np.ndarray:
+    return np.sum(100.0 * (x[..., 1:] - x[..., :-1] ** 2) ** 2 + (1.0 - x[..., :-1]) ** 2, axis=-1)
+
+
+FUNCTIONS: dict[str, Callable[[np.ndarray], np.ndarray]] = {
+    "sphere": _sphere,
+    "ellipsoid": _ellipsoid,
+    "rosenbrock": _rosenbrock,
+}
+
+
+def _start(name: str, n: int) -> tuple[np.ndarray, float]:
+    return (np.zeros(n), 0.5) if name == "rosenbrock" else (np.ones(n), 1.0)
+
+
+def _ours(name: str, n: int, seeds: int, active: bool, max_evals: int) -> list[float]:
+    """All seeds as one batch of sessions; evaluations at the first generation with f < 1e-8."""
+    function = FUNCTIONS[name]
+    x0, sigma0 = _start(name, n)
+    opt = CMAES(np.tile(x0, (seeds, 1, 1)), sigma0**2, active=active, rng=list(range(seeds)))
+    reached = np.full(seeds, np.inf)
+    evals = 0
+    while evals < max_evals and np.isinf(reached).any():
+        samples = opt.ask()
+        costs = function(samples[:, :, 0, :])  # (S, λ)
+        evals += opt.n_samples
+        reached = np.where(np.isinf(reached) & (costs.min(axis=1) < TARGET), evals, reached)
+        spread = np.diagonal(opt.c_matrix[:, 0], axis1=-2, axis2=-1).max(axis=-1)
+        scale = opt.sigma[:, 0] * np.sqrt(spread)
+        if np.all(np.isfinite(reached) | (scale < 1e-12)):
+            break  # the rest converged elsewhere (Rosenbrock's local optimum)
+        opt.tell(samples, costs)
+    return list(reached)
+
+
+def _pycma(name: str, n: int, seeds: int, active: bool, max_evals: int) -> list[float]:
+    function = FUNCTIONS[name]
+    x0, sigma0 = _start(name, n)
+    result = []
+    for seed in range(seeds):
+        es = cma.CMAEvolutionStrategy(
+            x0,
+            sigma0,
+            {
+                "popsize": default_population_size(n),
+                "seed": seed + 1,
+                "CMA_active": active,
+                "verbose": -9,
+                "verb_log": 0,
+                "verb_disp": 0,
+                "tolfun": 0,
+                "tolfunhist": 0,
+                "tolx": 1e-12,
+                "tolstagnation": 10**9,
+                "tolflatfitness": 10**9,
+                "maxfevals": max_evals,
+            },
+        )
+        evals = np.inf
+        while not es.stop():
+            solutions = es.ask()
+            costs = function(np.asarray(solutions))
+            if costs.min() < TARGET:
+                evals = float(es.countevals + len(solutions))
+                break
+            es.tell(solutions, list(costs))
+        result.append(evals)
+    return result
+
+
+# 30-D ellipsoid and Rosenbrock take ~1 min with pycma: they are in the benchmark script,
+# benchmarks/bench_cmaes_vs_pycma.py, which prints the full 10-D + 30-D table.
+CASES = [
+    ("sphere", 10, False),
+    ("ellipsoid", 10, False),
+    ("rosenbrock", 10, False),
+    ("sphere", 30, False),
+    ("sphere", 10, True),
+    ("ellipsoid", 10, True),
+]
+
+
+@pytest.mark.parametrize("name,n,active", CASES)
+def test_median_evaluations_agree_with_pycma(name: str, n: int, active: bool) -> None:
+    """Median evaluations to f < 1e-8 over 10 seeds within 15 % of pycma's (same λ, x0, σ0)."""
+    max_evals = 8000 * n
+    ours = np.median(_ours(name, n, 10, active, max_evals))
+    ref = np.median(_pycma(name, n, 10, active, max_evals))
+    assert np.isfinite(ref)
+    assert abs(ours / ref - 1) <= 0.15, f"{name} {n}-D: ours {ours:.0f} vs pycma {ref:.0f}"
