@@ -1,7 +1,14 @@
 """The ``pi2cma`` command line (DESIGN.md "CLI contract").
 
 Exit codes: 0 success; 2 bad usage or configuration (one line on stderr, no traceback);
-1 a failure while running (one line on stderr; ``PI2CMA_DEBUG=1`` shows the traceback).
+1 a failure while running (one line on stderr; ``PI2CMA_DEBUG=1`` shows the traceback);
+128 + signal number when SIGINT/SIGTERM stopped a run after writing a checkpoint (resume it
+with ``--resume RESULTS_DIR``).
+
+Options shared by ``reproduce reaching``, ``reproduce tball`` and ``run``: ``--executor
+{inline,process,dask}``, ``--workers N``, ``--scheduler ADDRESS`` (Dask; implies ``--executor
+dask``), ``--checkpoint-every N`` and ``--resume RESULTS_DIR`` (continue an interrupted run from
+its ``checkpoints/``; the configuration is the folder's ``config.toml``).
 """
 
 from __future__ import annotations
@@ -11,9 +18,13 @@ import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import NoReturn
+from typing import TYPE_CHECKING, NoReturn
 
 from .experiments.toml_io import ConfigError
+from .runner import RunInterrupted
+
+if TYPE_CHECKING:
+    from .experiments.config import ExperimentConfig
 
 
 class UsageError(Exception):
@@ -32,6 +43,32 @@ def _add_run_options(parser: argparse.ArgumentParser, sessions: int, updates: in
     parser.add_argument("--out", type=Path, default=Path("results"), help="output folder")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.add_argument("--no-figures", action="store_true", help="skip the figures")
+    parser.add_argument(
+        "--executor",
+        choices=("inline", "process", "dask"),
+        default=None,
+        help="where rollouts run (default: the config's [evaluation] executor, 'inline')",
+    )
+    parser.add_argument(
+        "--workers", type=int, default=None, help="worker processes (implies process pool)"
+    )
+    parser.add_argument(
+        "--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786"
+    )
+    parser.add_argument(
+        "--checkpoint-every",
+        type=int,
+        default=None,
+        metavar="N",
+        help="checkpoint every N updates (0: only at the end and on SIGINT/SIGTERM)",
+    )
+    parser.add_argument(
+        "--resume",
+        type=Path,
+        default=None,
+        metavar="RESULTS_DIR",
+        help="continue the interrupted run of RESULTS_DIR (its config.toml and checkpoints/)",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -56,7 +93,7 @@ def build_parser() -> argparse.ArgumentParser:
     sensitivity.add_argument("--out", type=Path, default=Path("results"), help="output folder")
 
     run = commands.add_parser("run", help="run any experiment from a TOML configuration")
-    run.add_argument("--config", required=True, type=Path, help="experiment TOML file")
+    run.add_argument("--config", type=Path, default=None, help="experiment TOML file")
     _add_run_options(run, 10, 100)
 
     plot = commands.add_parser("plot", help="re-draw the figures of a result folder")
@@ -72,22 +109,58 @@ def _override(args: argparse.Namespace) -> dict[str, int | None]:
     return values
 
 
-def _reproduce_reaching(args: argparse.Namespace) -> int:
+def _configure(args: argparse.Namespace, experiment: str | None) -> tuple[ExperimentConfig, Path]:
+    """The configuration to run and the ``--out`` folder, from the arguments (incl. resume)."""
     from .experiments.config import load_config
+
+    for key in ("workers", "checkpoint_every"):
+        value = getattr(args, key)
+        if value is not None and value < (1 if key == "workers" else 0):
+            flag = "--" + key.replace("_", "-")
+            raise UsageError(
+                f"pi2cma: {flag} must be >= {1 if key == 'workers' else 0}, got {value}"
+            )
+    if args.resume is not None:
+        overrides = [k for k, v in _override(args).items() if v is not None]
+        if overrides or (experiment is None and args.config is not None):
+            given = f"--{overrides[0]}" if overrides else "--config"
+            raise UsageError(
+                f"pi2cma: {given} cannot be combined with --resume (the run continues with the "
+                "configuration in RESULTS_DIR/config.toml)"
+            )
+        folder = args.resume
+        config = load_config(folder / "config.toml", experiment=experiment).with_resume()
+        if folder.resolve().name != config.name:
+            raise UsageError(
+                f"pi2cma: --resume {str(folder)!r}: a result folder is named after "
+                f"experiment.name = {config.name!r}"
+            )
+        out = folder.resolve().parent
+    else:
+        if experiment is None and args.config is None:
+            raise UsageError("pi2cma run: one of --config FILE or --resume RESULTS_DIR is required")
+        config = load_config(args.config, experiment=experiment).with_overrides(**_override(args))
+        out = args.out
+    config = config.with_evaluation(
+        executor=args.executor, workers=args.workers, scheduler=args.scheduler
+    ).with_checkpoint(args.checkpoint_every)
+    return config, out
+
+
+def _reproduce_reaching(args: argparse.Namespace) -> int:
     from .experiments.reaching import run_reaching
 
-    config = load_config(args.config, experiment="reaching").with_overrides(**_override(args))
-    out_dir = run_reaching(config, args.out, progress=not args.quiet, figures=not args.no_figures)
+    config, out = _configure(args, "reaching")
+    out_dir = run_reaching(config, out, progress=not args.quiet, figures=not args.no_figures)
     _report(out_dir)
     return 0
 
 
 def _reproduce_tball(args: argparse.Namespace) -> int:
-    from .experiments.config import load_config
     from .experiments.tball import run_tball
 
-    config = load_config(args.config, experiment="tball").with_overrides(**_override(args))
-    out_dir = run_tball(config, args.out, progress=not args.quiet, figures=not args.no_figures)
+    config, out = _configure(args, "tball")
+    out_dir = run_tball(config, out, progress=not args.quiet, figures=not args.no_figures)
     _report(out_dir)
     return 0
 
@@ -100,11 +173,10 @@ def _reproduce_sensitivity(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from .experiments.config import load_config
     from .experiments.dispatch import run_experiment
 
-    config = load_config(args.config).with_overrides(**_override(args))
-    out_dir = run_experiment(config, args.out, progress=not args.quiet, figures=not args.no_figures)
+    config, out = _configure(args, None)
+    out_dir = run_experiment(config, out, progress=not args.quiet, figures=not args.no_figures)
     _report(out_dir)
     return 0
 
@@ -147,6 +219,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (UsageError, ConfigError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
+    except RunInterrupted as interrupted:
+        print(f"error: {interrupted}; continue with --resume RESULTS_DIR", file=sys.stderr)
+        return 128 + interrupted.signum
     except KeyboardInterrupt:
         print("error: interrupted", file=sys.stderr)
         return 130

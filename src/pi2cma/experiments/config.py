@@ -2,16 +2,25 @@
 
 A configuration is a TOML document with the tables ``[experiment]`` (name, sessions, updates,
 seed), ``[task]`` (``kind`` + the task's keywords), ``[schedule]`` (``kind`` + its values) and
-``[optimizer]`` (``preset`` + the optimizer's keywords).  Every key is checked before anything
-runs; errors are :class:`ConfigError` with the table, the key, the bad value and what is allowed.
+``[optimizer]`` (``preset`` + the optimizer's keywords), and optionally ``[evaluation]`` (where
+rollouts run: ``executor`` = inline | process | dask, ``workers``, ``scheduler``, ``chunk_size``,
+``granularity``) and ``[checkpoint]`` (``every`` N updates; 0 = only at the end and on
+SIGINT/SIGTERM).  Evaluation and checkpoint settings never change a result.
+
+``[task] kind = "custom"`` with ``factory = "package.module:callable"`` builds a user's own task
+(any object with the :class:`~pi2cma.tasks.base.Task` interface) from the table's other keys.
+
+Every key is checked before anything runs; errors are :class:`ConfigError` with the table,
+the key, the bad value and what is allowed.
 Named presets (``paper``, ``literal``) are the TOML files shipped in ``experiments/configs``.
 """
 
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import inspect
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -32,6 +41,12 @@ OPTIMIZER_PRESETS: dict[str, type[Optimizer]] = {
 }
 SCHEDULE_KINDS = ("paper", "constant", "switch", "pieces")
 TABLES = ("experiment", "task", "schedule", "optimizer")
+OPTIONAL_TABLES = ("evaluation", "checkpoint")
+EXECUTORS = ("inline", "process", "dask")
+GRANULARITIES = ("session", "rollout")
+EVALUATION_DEFAULTS: dict[str, Any] = {"executor": "inline", "granularity": "session"}
+EVALUATION_KEYS = ("executor", "workers", "scheduler", "chunk_size", "granularity")
+CHECKPOINT_DEFAULTS: dict[str, Any] = {"every": 10}
 EXPERIMENT_KEYS = {"name": str, "sessions": int, "updates": int, "seed": int}
 
 
@@ -81,6 +96,10 @@ class ExperimentConfig:
     task: dict[str, Any]
     schedule: dict[str, Any]
     optimizer: dict[str, Any]
+    evaluation: dict[str, Any] = field(default_factory=lambda: dict(EVALUATION_DEFAULTS))
+    checkpoint: dict[str, Any] = field(default_factory=lambda: dict(CHECKPOINT_DEFAULTS))
+    #: continue from the checkpoints of the result folder (a run-time choice, not written out)
+    resume: bool = field(default=False, compare=False)
 
     @property
     def name(self) -> str:
@@ -104,16 +123,51 @@ class ExperimentConfig:
             "task": dict(self.task),
             "schedule": dict(self.schedule),
             "optimizer": dict(self.optimizer),
+            "evaluation": dict(self.evaluation),
+            "checkpoint": dict(self.checkpoint),
         }
+
+    def identity(self) -> dict[str, Any]:
+        """The tables that determine the result (all but ``[evaluation]``, ``[checkpoint]``)."""
+        return {table: dict(getattr(self, table)) for table in TABLES}
 
     def with_overrides(self, **experiment: Any) -> ExperimentConfig:
         """A copy with some ``[experiment]`` values replaced (None = keep)."""
         values = dict(self.experiment)
         values.update({k: v for k, v in experiment.items() if v is not None})
-        return parse_config(
-            {"experiment": values, "task": self.task, "schedule": self.schedule,
-             "optimizer": self.optimizer}
-        )
+        document = self.to_dict()
+        document["experiment"] = values
+        return replace(parse_config(document), resume=self.resume)
+
+    def with_evaluation(self, **evaluation: Any) -> ExperimentConfig:
+        """A copy with some ``[evaluation]`` values replaced (None = keep); a ``scheduler``
+        implies ``executor = "dask"`` and ``workers`` with an inline executor implies
+        ``"process"``, unless ``executor`` is given."""
+        given = {k: v for k, v in evaluation.items() if v is not None}
+        values = dict(self.evaluation)
+        if "executor" not in given:
+            if "scheduler" in given:
+                given["executor"] = "dask"
+            elif "workers" in given and values.get("executor", "inline") == "inline":
+                given["executor"] = "process"
+        values.update(given)
+        if values.get("executor") != "dask":
+            values.pop("scheduler", None)
+        document = self.to_dict()
+        document["evaluation"] = values
+        return replace(parse_config(document), resume=self.resume)
+
+    def with_checkpoint(self, every: int | None = None) -> ExperimentConfig:
+        """A copy with ``[checkpoint] every`` replaced (None = keep)."""
+        if every is None:
+            return self
+        document = self.to_dict()
+        document["checkpoint"] = {**self.checkpoint, "every": every}
+        return replace(parse_config(document), resume=self.resume)
+
+    def with_resume(self, resume: bool = True) -> ExperimentConfig:
+        """A copy that continues from the checkpoints of its result folder."""
+        return replace(self, resume=resume)
 
     # -------------------------------------------------------------- builders
     def build_task(self) -> Task:
@@ -151,6 +205,53 @@ def _check_experiment(values: dict[str, Any]) -> dict[str, Any]:
             raise ConfigError(f"experiment.{key} must be >= 1, got {resolved[key]!r}")
     if resolved["seed"] < 0:
         raise ConfigError(f"experiment.seed must be >= 0, got {resolved['seed']!r}")
+    return resolved
+
+
+def _check_int(table: str, key: str, value: Any, minimum: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise ConfigError(f"{table}.{key} must be an integer >= {minimum}, got {value!r}")
+
+
+def _check_evaluation(values: dict[str, Any]) -> dict[str, Any]:
+    _check_unknown("evaluation", values, set(EVALUATION_KEYS))
+    resolved = {**EVALUATION_DEFAULTS, **values}
+    executor = resolved["executor"]
+    if executor not in EXECUTORS:
+        allowed = ", ".join(repr(e) for e in EXECUTORS)
+        raise ConfigError(f"evaluation.executor must be one of {allowed}, got {executor!r}")
+    if resolved["granularity"] not in GRANULARITIES:
+        allowed = ", ".join(repr(g) for g in GRANULARITIES)
+        raise ConfigError(
+            f"evaluation.granularity must be one of {allowed}, got {resolved['granularity']!r}"
+        )
+    for key in ("workers", "chunk_size"):
+        if key in resolved:
+            _check_int("evaluation", key, resolved[key], 1)
+    if "scheduler" in resolved:
+        scheduler = resolved["scheduler"]
+        if executor != "dask":
+            raise ConfigError(
+                f"evaluation.scheduler = {scheduler!r} needs evaluation.executor = 'dask', "
+                f"got executor = {executor!r}"
+            )
+        if not isinstance(scheduler, str) or not scheduler:
+            raise ConfigError(
+                f"evaluation.scheduler must be a scheduler address such as "
+                f"'tcp://127.0.0.1:8786', got {scheduler!r}"
+            )
+    if executor == "dask" and importlib.util.find_spec("distributed") is None:
+        raise ConfigError(
+            "evaluation.executor = 'dask' needs dask.distributed, which is not installed; "
+            "allowed without it: 'inline', 'process' (or pip install 'pi2cma[dask]')"
+        )
+    return resolved
+
+
+def _check_checkpoint(values: dict[str, Any]) -> dict[str, Any]:
+    _check_unknown("checkpoint", values, set(CHECKPOINT_DEFAULTS))
+    resolved = {**CHECKPOINT_DEFAULTS, **values}
+    _check_int("checkpoint", "every", resolved["every"], 0)
     return resolved
 
 
@@ -200,7 +301,29 @@ def build_task(values: dict[str, Any]) -> Task:
     if kind in LAZY_TASKS:
         task: Task = _lazy(*LAZY_TASKS[str(kind)])(**options)
         return task
-    raise ConfigError(f"task.kind must be one of 'reaching', 'viapoint', 'tball', got {kind!r}")
+    if kind == "custom":
+        custom: Task = custom_factory(options.pop("factory", None))(**options)
+        return custom
+    raise ConfigError(
+        f"task.kind must be one of 'reaching', 'viapoint', 'tball', 'custom', got {kind!r}"
+    )
+
+
+def custom_factory(reference: Any) -> Any:
+    """The callable named by ``task.factory = "package.module:name"``."""
+    if not isinstance(reference, str) or reference.count(":") != 1:
+        raise ConfigError(
+            f"task.factory must be 'package.module:callable' for task.kind = 'custom', "
+            f"got {reference!r}"
+        )
+    module, name = reference.split(":")
+    try:
+        factory = getattr(importlib.import_module(module), name)
+    except (ImportError, AttributeError) as error:
+        raise ConfigError(f"task.factory = {reference!r} cannot be imported: {error}") from error
+    if not callable(factory):
+        raise ConfigError(f"task.factory = {reference!r} is not callable")
+    return factory
 
 
 def _task_keywords(kind: str) -> set[str]:
@@ -248,7 +371,10 @@ SCHEDULE_KEYS = {
 
 def parse_config(document: dict[str, Any]) -> ExperimentConfig:
     """Validate a configuration document and fill in every default."""
-    _check_unknown("config", {k: None for k in document}, set(TABLES))
+    _check_unknown("config", {k: None for k in document}, set(TABLES) | set(OPTIONAL_TABLES))
+    for table in OPTIONAL_TABLES:
+        if not isinstance(document.get(table, {}), dict):
+            raise ConfigError(f"[{table}] must be a table, got {document[table]!r}")
     for table in TABLES:
         if table not in document:
             raise ConfigError(f"config is missing the [{table}] table")
@@ -268,7 +394,9 @@ def parse_config(document: dict[str, Any]) -> ExperimentConfig:
     if missing:
         raise ConfigError(f"schedule.{missing[0]} is missing for schedule.kind = {kind!r}")
     optimizer = _check_optimizer(dict(document["optimizer"]))
-    config = ExperimentConfig(experiment, task, schedule, optimizer)
+    evaluation = _check_evaluation(dict(document.get("evaluation", {})))
+    checkpoint = _check_checkpoint(dict(document.get("checkpoint", {})))
+    config = ExperimentConfig(experiment, task, schedule, optimizer, evaluation, checkpoint)
     _try_build(config)
     return config
 

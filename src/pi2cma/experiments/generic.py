@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..runner import run_sessions
 from .config import ExperimentConfig
+from .execution import run_configured
 from .outputs import write_config, write_history, write_summary
 
 
@@ -17,15 +17,7 @@ def run_generic(config: ExperimentConfig, out: str | Path, progress: bool = True
     out_dir = Path(out) / config.name
     out_dir.mkdir(parents=True, exist_ok=True)
     write_config(out_dir, config, header="Resolved configuration; rerun: pi2cma run --config THIS")
-    history = run_sessions(
-        task,
-        config.optimizer_factory(task),
-        config.build_schedule(),
-        config.sessions,
-        config.updates,
-        seed=config.seed,
-        progress=progress,
-    )
+    history = run_configured(config, task, out_dir, progress=progress)
     write_history(out_dir, history)
     cost = history["cost"]
     write_summary(
