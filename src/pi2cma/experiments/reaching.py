@@ -8,9 +8,9 @@ from typing import Any
 import numpy as np
 
 from ..analysis.claims import reaching_claims, summarize
-from ..runner import run_sessions
 from ..tasks.reaching import ReachingArm
 from .config import ExperimentConfig
+from .execution import run_configured
 from .outputs import write_config, write_history, write_summary
 
 
@@ -56,15 +56,7 @@ def run_reaching(
     out_dir = Path(out) / config.name
     out_dir.mkdir(parents=True, exist_ok=True)
     write_config(out_dir, config, header="Resolved configuration; rerun: pi2cma run --config THIS")
-    history = run_sessions(
-        task,
-        config.optimizer_factory(task),
-        config.build_schedule(),
-        config.sessions,
-        config.updates,
-        seed=config.seed,
-        progress=progress,
-    )
+    history = run_configured(config, task, out_dir, progress=progress)
     write_history(out_dir, history)
     result = sensitivity_for(task)
     write_summary(out_dir, reaching_summary(history, task, config, result))
