@@ -47,9 +47,18 @@ def bound_covar(
 ) -> FloatArray:
     """boundcovar: clamp the eigenvalues of each (B, B) block of ``covar`` (..., B, B).
 
-    Uses the closed-form rank-one clamp for 3 × 3 blocks when it is available and exact,
-    and :func:`bound_covar_eigh` otherwise; both agree to ≤ 1e-12.
+    Uses the closed-form rank-one clamp of :mod:`pi2cma.core._clamp3` for 3 × 3 blocks
+    without a relative floor (eigh only for its hard cases), and :func:`bound_covar_eigh`
+    otherwise; both agree to ≤ 1e-12 of the matrix scale.
     """
+    if (
+        covar.shape[-2:] == (3, 3)
+        and covar_min_relative is None
+        and (covar_min is not None or covar_max is not None)
+    ):
+        from ._clamp3 import bound_covar3
+
+        return bound_covar3(covar, covar_min, covar_max)
     return bound_covar_eigh(covar, covar_min, covar_max, covar_min_relative)
 
 

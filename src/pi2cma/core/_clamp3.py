@@ -1,0 +1,202 @@
+"""Closed-form boundcovar for 3 × 3 blocks (ALGORITHM.md §7; issue 2, item 11).
+
+Clamping the eigenvalues λ₁ ≥ λ₂ ≥ λ₃ of a symmetric 3 × 3 matrix A into [floor, cap] changes
+at most the eigenvalues on the outside of the bounds.  The eigenvalues are contiguous in
+order, so the clamped matrix f(A) = Σ_j f(λ_j) v_j v_jᵀ is always one of
+
+* λ₂ inside the bounds:  f(A) = A + (f(λ₁) − λ₁) v₁v₁ᵀ + (f(λ₃) − λ₃) v₃v₃ᵀ, where a term
+  vanishes unless its eigenvalue is outside — usually one rank-one correction;
+* λ₂ (hence λ₃) below the floor:  f(A) = floor · I + (f(λ₁) − floor) v₁v₁ᵀ;
+* λ₂ (hence λ₁) above the cap:    f(A) = cap · I + (f(λ₃) − cap) v₃v₃ᵀ,
+
+so only the eigenvector of the single eigenvalue on its side of the bound is needed, never
+those of a (possibly degenerate) pair.  Eigenvalues come from the trigonometric method
+(Smith 1961), the eigenvector of an isolated eigenvalue from the largest cross product of two
+rows of A − λI, and the eigenvalue is then refined by the Rayleigh quotient vᵀAv.
+
+The rank-one coefficient |f(λ) − λ| never exceeds the gap to the neighbouring eigenvalue, so
+the error is of the order of the error of the trigonometric eigenvalue, ε s (1 + s / gap), with
+s the matrix scale.  The hard cases go to ``numpy.linalg.eigh``: an isolated eigenvalue whose
+gap is below ``GAP_RTOL · s`` (two eigenvalues straddling a bound closely), any eigenvalue within
+its error estimate of a bound (the side is uncertain, e.g. a near-degenerate pair at the bound),
+two eigenvectors needed at once (both bounds active on one matrix), and non-finite input.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._validation import FloatArray
+
+#: Relative eigenvalue gap below which the eigenvector of an isolated eigenvalue is not used.
+GAP_RTOL = 1e-3
+_EPS = float(np.finfo(np.float64).eps)
+#: Error estimate of a trigonometric eigenvalue: ERR_FACTOR · ε · s · (1 + s / gap), capped.
+ERR_FACTOR = 32.0
+_ERR_CAP = 1e-6
+
+
+def eigenvalues3(
+    a00: FloatArray, a11: FloatArray, a22: FloatArray,
+    a01: FloatArray, a02: FloatArray, a12: FloatArray,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Eigenvalues λ₁ ≥ λ₂ ≥ λ₃ of symmetric 3 × 3 matrices given by their six entries (n,).
+
+    Trigonometric method: with q = tr A / 3, p = ‖A − qI‖_F / √6 and r = det((A − qI)/p) / 2,
+    λ = q + 2p cos(arccos(r)/3 + 2πj/3), j = 0, 1, 2.
+    """
+    q = (a00 + a11 + a22) / 3.0
+    b00 = a00 - q
+    b11 = a11 - q
+    b22 = a22 - q
+    off = a01 * a01 + a02 * a02 + a12 * a12
+    p = np.sqrt((b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * off) / 6.0)
+    det = (
+        b00 * (b11 * b22 - a12 * a12)
+        - a01 * (a01 * b22 - a12 * a02)
+        + a02 * (a01 * a12 - b11 * a02)
+    )
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.where(p > 0.0, det / (2.0 * p * p * p), 0.0)
+    phi = np.arccos(np.clip(r, -1.0, 1.0)) / 3.0
+    largest = q + 2.0 * p * np.cos(phi)
+    smallest = q + 2.0 * p * np.cos(phi + 2.0 * math.pi / 3.0)
+    middle = 3.0 * q - largest - smallest
+    return largest, middle, smallest
+
+
+def _eigenvector(
+    a00: FloatArray, a11: FloatArray, a22: FloatArray,
+    a01: FloatArray, a02: FloatArray, a12: FloatArray, value: FloatArray,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Unit eigenvector of the simple eigenvalue ``value``: the largest cross product of two rows
+    of A − λI (the rows span the orthogonal complement of the eigenvector)."""
+    d0 = a00 - value
+    d1 = a11 - value
+    d2 = a22 - value
+    # rows r0 = (d0, a01, a02), r1 = (a01, d1, a12), r2 = (a02, a12, d2)
+    c01 = (a01 * a12 - a02 * d1, a02 * a01 - d0 * a12, d0 * d1 - a01 * a01)  # r0 × r1
+    c02 = (a01 * d2 - a02 * a12, a02 * a02 - d0 * d2, d0 * a12 - a01 * a02)  # r0 × r2
+    c12 = (d1 * d2 - a12 * a12, a12 * a02 - a01 * d2, a01 * a12 - d1 * a02)  # r1 × r2
+    n01 = c01[0] ** 2 + c01[1] ** 2 + c01[2] ** 2
+    n02 = c02[0] ** 2 + c02[1] ** 2 + c02[2] ** 2
+    n12 = c12[0] ** 2 + c12[1] ** 2 + c12[2] ** 2
+    pick01 = (n01 >= n02) & (n01 >= n12)
+    pick02 = ~pick01 & (n02 >= n12)
+    norm2 = np.where(pick01, n01, np.where(pick02, n02, n12))
+    with np.errstate(divide="ignore", invalid="ignore"):  # norm 0: a multiple eigenvalue
+        inv = 1.0 / np.sqrt(norm2)
+        return tuple(  # type: ignore[return-value]
+            np.where(pick01, c01[j], np.where(pick02, c02[j], c12[j])) * inv for j in range(3)
+        )
+
+
+#: Order of the six unique entries of a symmetric 3 × 3 matrix in the ``entries`` layout.
+ENTRY_INDEX: tuple[tuple[int, ...], tuple[int, ...]] = ((0, 1, 2, 0, 0, 1), (0, 1, 2, 1, 2, 2))
+
+
+def to_entries(covar: FloatArray) -> FloatArray:
+    """(..., 3, 3) → (6, n) unique entries (a00, a11, a22, a01, a02, a12), symmetrised."""
+    blocks = covar.reshape(-1, 9).T  # (9, n) view
+    entries = np.empty((6, blocks.shape[1]))
+    entries[0] = blocks[0]
+    entries[1] = blocks[4]
+    entries[2] = blocks[8]
+    entries[3] = 0.5 * (blocks[1] + blocks[3])
+    entries[4] = 0.5 * (blocks[2] + blocks[6])
+    entries[5] = 0.5 * (blocks[5] + blocks[7])
+    return entries
+
+
+def from_entries(entries: FloatArray) -> FloatArray:
+    """(6, ...) unique entries → (..., 3, 3) symmetric matrices."""
+    a00, a11, a22, a01, a02, a12 = entries
+    return np.stack([a00, a01, a02, a01, a11, a12, a02, a12, a22], axis=-1).reshape(
+        (*entries.shape[1:], 3, 3)
+    )
+
+
+def bound_covar3(
+    covar: FloatArray, covar_min: float | None, covar_max: float | None
+) -> FloatArray:
+    """boundcovar of every 3 × 3 block of ``covar`` (..., 3, 3) into [covar_min, covar_max].
+
+    Either bound may be None.  The result is symmetric and agrees with
+    :func:`~pi2cma.core.covariance.bound_covar_eigh` to ≤ 1e-12 of the matrix scale.
+    """
+    out, _ = clamp3_entries(to_entries(covar), covar_min, covar_max)
+    return from_entries(out).reshape(covar.shape)
+
+
+def clamp3_entries(
+    entries: FloatArray, covar_min: float | None, covar_max: float | None
+) -> tuple[FloatArray, np.ndarray]:
+    """The clamp on unique entries: (6, n) → ((6, n), (n,) bool mask of blocks sent to eigh).
+
+    Entry order (a00, a11, a22, a01, a02, a12); see the module docstring for the method.
+    """
+    from .covariance import bound_covar_eigh  # covariance imports this module lazily
+
+    floor = -math.inf if covar_min is None else float(covar_min)
+    cap = math.inf if covar_max is None else float(covar_max)
+    a00, a11, a22, a01, a02, a12 = entries
+    l1, l2, l3 = eigenvalues3(a00, a11, a22, a01, a02, a12)
+
+    scale = np.maximum(np.abs(l1), np.abs(l3))
+    gap1 = l1 - l2
+    gap3 = l2 - l3
+    gap2 = np.minimum(gap1, gap3)
+    # An eigenvalue within its error estimate min(ERR_FACTOR·ε·s·(1 + s/gap), _ERR_CAP·s) of a
+    # bound has an uncertain side (written without the division, so gap = 0 is safe).
+    tol = ERR_FACTOR * _EPS * scale
+    cap_err = _ERR_CAP * scale
+    uncertain = ~np.isfinite(scale)
+    for bound in (floor, cap):
+        if not math.isfinite(bound):
+            continue
+        for value, gap in ((l1, gap1), (l2, gap2), (l3, gap3)):
+            distance = np.abs(value - bound)
+            uncertain |= (distance * gap <= tol * (gap + scale)) & (distance <= cap_err)
+    lo1, lo3 = l1 < floor, l3 < floor
+    hi1, hi3 = l1 > cap, l3 > cap
+    mode_floor = l2 < floor  # λ₂, λ₃ clamped to the floor
+    mode_cap = l2 > cap  # λ₁, λ₂ clamped to the cap
+    mode_inside = ~(mode_floor | mode_cap)
+    need1 = (mode_floor & ~lo1) | (mode_inside & hi1)
+    need3 = (mode_cap & ~hi3) | (mode_inside & lo3)
+    gap_min = GAP_RTOL * scale
+    fallback = (
+        uncertain | (need1 & need3) | (need1 & (gap1 < gap_min)) | (need3 & (gap3 < gap_min))
+    )
+    need = (need1 | need3) & ~fallback
+
+    iso = np.where(need1, l1, l3)
+    v0, v1, v2 = _eigenvector(a00, a11, a22, a01, a02, a12, iso)
+    # Rayleigh quotient: the eigenvalue refined to O(‖δv‖²)
+    rayleigh = (
+        a00 * v0 * v0 + a11 * v1 * v1 + a22 * v2 * v2
+        + 2.0 * (a01 * v0 * v1 + a02 * v0 * v2 + a12 * v1 * v2)
+    )
+    clamped = np.minimum(np.maximum(rayleigh, floor), cap)
+    reference = np.where(mode_inside, rayleigh, np.where(mode_floor, floor, cap))
+    alpha = np.where(need, clamped - reference, 0.0)  # NaN/inf in unused lanes dropped
+    w0 = np.where(need, v0, 0.0)
+    w1 = np.where(need, v1, 0.0)
+    w2 = np.where(need, v2, 0.0)
+    base = mode_inside.astype(np.float64)  # A is kept only when λ₂ is inside
+    diag = np.where(mode_floor, floor, np.where(mode_cap, cap, 0.0))
+    aw0, aw1, aw2 = alpha * w0, alpha * w1, alpha * w2
+    out = np.empty_like(entries)
+    out[0] = base * a00 + diag + aw0 * w0
+    out[1] = base * a11 + diag + aw1 * w1
+    out[2] = base * a22 + diag + aw2 * w2
+    out[3] = base * a01 + aw0 * w1
+    out[4] = base * a02 + aw0 * w2
+    out[5] = base * a12 + aw1 * w2
+    hard = np.flatnonzero(fallback)
+    if hard.size:
+        fixed = bound_covar_eigh(from_entries(entries[:, hard]), covar_min, covar_max)
+        out[:, hard] = fixed.reshape(-1, 9)[:, [0, 4, 8, 1, 2, 5]].T
+    return out, fallback
