@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._clamp3 import ENTRY_INDEX, clamp3_entries, from_entries
 from ._validation import FloatArray, as_float_array, require_finite, require_spd
 from .config import UpdateConfig
 from .covariance import bound_covar, symmetrize
@@ -60,6 +61,70 @@ def activation_time_weights(basis: FloatArray) -> FloatArray:
     return raw / raw.sum(axis=0, keepdims=True)
 
 
+def _weighted_per_step(probabilities: FloatArray, values: FloatArray) -> FloatArray:
+    """Σ_k P_k,i x_k for every time step i, as one batched matmul.
+
+    ``probabilities`` (..., K, N), ``values`` (..., K, *rest) → (..., N, *rest).
+    """
+    batch = probabilities.shape[:-2]
+    rest = values.shape[len(batch) + 1 :]
+    flat = values.reshape(*values.shape[: len(batch) + 1], -1)  # (..., K, X)
+    weighted = np.swapaxes(probabilities, -1, -2) @ flat  # (..., N, X)
+    return weighted.reshape(*weighted.shape[:-1], *rest)
+
+
+def _projected_steps_nmb(
+    probabilities: FloatArray,
+    deviations: FloatArray,
+    covar: FloatArray,
+    basis: FloatArray | None,
+    projection: str,
+) -> FloatArray:
+    """:func:`projected_steps` in the (..., N, M, B) layout (time before dimension)."""
+    weighted = _weighted_per_step(probabilities, deviations)  # Σ_k P_k,i ε_k, (..., N, M, B)
+    if projection == "none" or basis is None:
+        return weighted
+    along_basis = np.sum(weighted * basis[:, None, :], axis=-1)  # g_iᵀ Σ_k P_k,i ε_k (..., N, M)
+    if projection == "covar":
+        metric_basis = np.moveaxis(covar @ basis.T, -1, -3)  # Σ g_i, (..., N, M, B)
+        denominator = np.sum(metric_basis * basis[:, None, :], axis=-1)  # g_iᵀ Σ g_i
+    else:
+        metric_basis = np.broadcast_to(basis[:, None, :], weighted.shape)
+        denominator = np.sum(basis * basis, axis=-1)[:, None]  # g_iᵀ g_i
+    return metric_basis * (along_basis / denominator)[..., None]
+
+
+def mean_step(
+    probabilities: FloatArray,
+    deviations: FloatArray,
+    covar: FloatArray,
+    basis: FloatArray | None,
+    projection: str,
+    weights: FloatArray,
+) -> FloatArray:
+    """Σ_i w_i δθ_i, the temporally averaged projected step (Alg. 1 lines 22 and 27), fused.
+
+    ``weights`` (N,) are T_i, or (N, B) per-parameter activation weights; the other arguments
+    are those of :func:`projected_steps`.  Returns (..., M, B).  δθ_i is never formed:
+    Σ_i w_i M_i v_i = Σ_i w_i Σ g_i (g_iᵀ v_i) / (g_iᵀ Σ g_i) is one matmul with Σ g.
+    """
+    weighted = _weighted_per_step(probabilities, deviations)  # Σ_k P_k,i ε_k, (..., N, M, B)
+    if projection == "none" or basis is None:
+        if weights.ndim == 1:
+            return np.einsum("n,...nmb->...mb", weights, weighted)
+        return np.sum(weighted * weights[:, None, :], axis=-3)
+    along_basis = (weighted @ basis[:, :, None])[..., 0]  # g_iᵀ Σ_k P_k,i ε_k, (..., N, M)
+    if projection == "covar":
+        metric_basis = covar @ basis.T  # Σ g_i, (..., M, B, N)
+    else:
+        metric_basis = np.broadcast_to(basis.T, (*covar.shape[:-2], *basis.T.shape))
+    denominator = np.sum(metric_basis * basis.T, axis=-2)  # g_iᵀ Σ g_i, (..., M, N)
+    coefficient = np.swapaxes(along_basis, -1, -2) / denominator  # (..., M, N)
+    if weights.ndim == 1:
+        return (metric_basis @ (coefficient * weights)[..., None])[..., 0]
+    return ((metric_basis * weights.T) @ coefficient[..., None])[..., 0]
+
+
 def projected_steps(
     probabilities: FloatArray,
     deviations: FloatArray,
@@ -69,25 +134,35 @@ def projected_steps(
 ) -> FloatArray:
     """δθ_i = Σ_k P_k,i M_i ε_k for every time step (Alg. 1 line 22): → (..., M, N, B).
 
-    ``probabilities`` (..., K, N), ``deviations`` ε (..., K, M, B), ``covar`` (..., M, B, B).
+    ``probabilities`` (..., K, N), ``deviations`` ε (..., K, M, B), ``covar`` (..., M, B, B);
+    M_i = Σ g_i g_iᵀ / (g_iᵀ Σ g_i) (``"covar"``), g_i g_iᵀ / (g_iᵀ g_i) (``"identity"``) or I.
     """
-    if projection == "none" or basis is None:
-        return np.einsum("...kn,...kmb->...mnb", probabilities, deviations)
-    # g_iᵀ Σ_k P_k,i ε_k  — (..., M, N)
-    weighted = np.einsum("...kn,...kmb->...mnb", probabilities, deviations)
-    along_basis = np.einsum("...mnb,nb->...mn", weighted, basis)
-    if projection == "covar":
-        metric_basis = np.einsum("...mbc,nc->...mnb", covar, basis)  # Σ g_i
-    else:
-        metric_basis = np.broadcast_to(basis, (*along_basis.shape, basis.shape[1]))
-    denominator = np.einsum("...mnb,nb->...mn", metric_basis, basis)  # g_iᵀ Σ g_i
-    return metric_basis * (along_basis / denominator)[..., None]
+    steps = _projected_steps_nmb(probabilities, deviations, covar, basis, projection)
+    return np.swapaxes(steps, -2, -3)
 
 
 def per_step_covariances(probabilities: FloatArray, deviations: FloatArray) -> FloatArray:
     """Σ_i = Σ_k P_k,i ε_k ε_kᵀ (Alg. 1 line 23): → (..., M, N, B, B)."""
     outer = deviations[..., :, None] * deviations[..., None, :]  # (..., K, M, B, B)
-    return np.einsum("...kn,...kmbc->...mnbc", probabilities, outer)
+    return np.swapaxes(_weighted_per_step(probabilities, outer), -3, -4)
+
+
+def _bounded_average_3x3(
+    probabilities: FloatArray,
+    deviations: FloatArray,
+    time_weights: FloatArray,
+    config: UpdateConfig,
+) -> FloatArray:
+    """Σ_i T_i boundcovar(Σ_k P_k,i ε_k ε_kᵀ) for B = 3 on the six unique entries, with the
+    closed-form clamp (Alg. 1 lines 23, 24, 28): → (..., M, 3, 3)."""
+    rows, cols = ENTRY_INDEX
+    outer = deviations[..., rows] * deviations[..., cols]  # (..., K, M, 6)
+    entries = _weighted_per_step(probabilities, outer)  # (..., N, M, 6)
+    flat = np.ascontiguousarray(entries.reshape(-1, 6).T)  # (6, n)
+    bounded, _ = clamp3_entries(flat, config.covar_min, config.covar_max)
+    bounded = bounded.reshape(6, *entries.shape[:-1])  # (6, ..., N, M)
+    averaged = np.swapaxes(bounded, -1, -2) @ time_weights  # (6, ..., M)
+    return from_entries(averaged)
 
 
 def weighted_covariance(weights: FloatArray, deviations: FloatArray) -> FloatArray:
@@ -99,6 +174,16 @@ def _bound(covar: FloatArray, config: UpdateConfig) -> FloatArray:
     if config.diagonal:
         covar = np.eye(covar.shape[-1]) * np.diagonal(covar, axis1=-2, axis2=-1)[..., None, :]
     return bound_covar(covar, config.covar_min, config.covar_max, config.covar_min_relative)
+
+
+def _closed_form_applies(config: UpdateConfig, n_params: int) -> bool:
+    """The closed-form 3 × 3 clamp covers absolute bounds without the diagonal option."""
+    return (
+        n_params == 3
+        and not config.diagonal
+        and config.covar_min_relative is None
+        and (config.covar_min is not None or config.covar_max is not None)
+    )
 
 
 def _bound_needed(config: UpdateConfig) -> bool:
@@ -141,16 +226,20 @@ def update_unchecked(
         n_steps = costs.shape[-1]
         time_weights = linear_time_weights(n_steps)
         weights = probabilities @ time_weights  # P̄_k (..., K)
-        steps = projected_steps(probabilities, deviations, covar, basis, config.projection)
         if config.temporal == "activation" and basis is not None:
-            step = np.einsum("...mnb,nb->...mb", steps, activation_time_weights(basis))
+            mean_weights = activation_time_weights(basis)
         else:
-            step = np.einsum("...mnb,n->...mb", steps, time_weights)
-        new_mean = mean + step
+            mean_weights = time_weights
+        # θ_new = θ + Σ_i T_i δθ_i (Alg. 1 lines 22, 27)
+        new_mean = mean + mean_step(
+            probabilities, deviations, covar, basis, config.projection, mean_weights
+        )
         bounded_steps = (
             config.covar_update == "adapt" and config.bound == "per_step" and _bound_needed(config)
         )
-        if bounded_steps:
+        if bounded_steps and _closed_form_applies(config, mean.shape[-1]):
+            raw_covar = _bounded_average_3x3(probabilities, deviations, time_weights, config)
+        elif bounded_steps:
             per_step = _bound(per_step_covariances(probabilities, deviations), config)
             raw_covar = np.einsum("...mnbc,n->...mbc", per_step, time_weights)
         else:
