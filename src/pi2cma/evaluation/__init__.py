@@ -27,6 +27,9 @@ from .base import (
 from .inline import InlineEvaluator
 from .pool import ExecutorEvaluator, ProcessPoolEvaluator
 
+#: the evaluator used when none is given
+DEFAULT_EVALUATOR = InlineEvaluator
+
 ExecutorKind = Literal["inline", "process", "dask"]
 EXECUTORS: tuple[str, ...] = ("inline", "process", "dask")
 
@@ -66,6 +69,7 @@ def make_evaluator(
 
 
 __all__ = [
+    "DEFAULT_EVALUATOR",
     "EXECUTORS",
     "Evaluator",
     "ExecutorEvaluator",

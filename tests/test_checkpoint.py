@@ -1,0 +1,274 @@
+"""Checkpoint/resume: exact round trip, atomic rotation, fallback from a damaged file, and a run
+killed with SIGKILL (or stopped with SIGTERM) that resumes to the uninterrupted history."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pi2cma import PI2CMA
+from pi2cma.checkpoint import (
+    LATEST,
+    PREVIOUS,
+    CheckpointError,
+    load_checkpoint,
+    read_checkpoint_file,
+    save_checkpoint,
+)
+from pi2cma.cli import main
+from pi2cma.runner import CheckpointPolicy, SessionRunner, run_sessions
+from pi2cma.tasks.reaching import ReachingArm
+from pi2cma.tasks.schedules import paper_reaching_schedule
+
+TASK = ReachingArm()
+TESTS = Path(__file__).parent
+
+
+def make(mean: np.ndarray, seeds: list[np.random.SeedSequence]) -> PI2CMA:
+    return PI2CMA(mean, 0.1, basis=TASK.basis, covar_min=0.1, evolution_paths=True, rng=seeds)
+
+
+def runner(directory: Path, every: int = 0, updates: int = 20) -> SessionRunner:
+    return SessionRunner(
+        TASK,
+        make,
+        paper_reaching_schedule(),
+        2,
+        updates,
+        seed=3,
+        checkpoint=CheckpointPolicy(directory, every=every),
+        metadata={"config": {"a": [1, 2.5]}},
+    )
+
+
+def test_state_round_trips_exactly(tmp_path: Path) -> None:
+    state = {
+        "big": 2**127 + 12345,  # a PCG64 state word
+        "nested": {"t": (1, "x", None), "l": [np.arange(3), {"f": float("nan")}]},
+        "array": np.random.default_rng(0).standard_normal((2, 3)),
+        "ints": np.arange(5, dtype=np.uint32),
+    }
+    save_checkpoint(tmp_path, state)
+    loaded, path = load_checkpoint(tmp_path)
+    assert path.name == LATEST
+    assert loaded["big"] == state["big"]
+    assert loaded["nested"]["t"] == (1, "x", None)
+    np.testing.assert_array_equal(loaded["nested"]["l"][0], np.arange(3))
+    assert np.isnan(loaded["nested"]["l"][1]["f"])
+    np.testing.assert_array_equal(loaded["array"], state["array"])
+    assert loaded["ints"].dtype == np.uint32
+    assert not list(tmp_path.glob("*.tmp"))
+
+
+def test_checkpoints_rotate_and_resume_continues_bit_for_bit(tmp_path: Path) -> None:
+    full = runner(tmp_path / "full").run()
+    first = runner(tmp_path / "ck", every=3)
+    for _ in range(7):
+        first.step()
+    first.save()  # update 7
+    first.step()
+    first.save()  # update 8: latest = 8, previous = 7
+    assert read_checkpoint_file(tmp_path / "ck" / PREVIOUS)["update"] == 7
+    second = runner(tmp_path / "ck", every=3)
+    assert second.resume().name == LATEST
+    assert second.update == 8
+    resumed = second.run()
+    for key in full:
+        np.testing.assert_array_equal(full[key], resumed[key], err_msg=key)
+    assert read_checkpoint_file(tmp_path / "ck" / LATEST)["update"] == 20
+
+
+@pytest.mark.parametrize("damage", ["truncate", "flip", "garbage"])
+def test_damaged_latest_falls_back_to_previous(tmp_path: Path, damage: str) -> None:
+    run = runner(tmp_path, every=4, updates=12)
+    for _ in range(5):
+        run.step()
+        run.save()  # latest = 5, previous = 4
+    latest = tmp_path / LATEST
+    data = latest.read_bytes()
+    if damage == "truncate":
+        latest.write_bytes(data[: len(data) // 2])
+    elif damage == "flip":
+        middle = len(data) // 2
+        latest.write_bytes(data[:middle] + bytes([data[middle] ^ 0xFF]) + data[middle + 1 :])
+    else:
+        latest.write_bytes(b"not a checkpoint")
+    with pytest.raises(CheckpointError, match="truncated or corrupted"):
+        read_checkpoint_file(latest)
+    fresh = runner(tmp_path, every=4, updates=12)
+    with pytest.warns(RuntimeWarning, match="resuming from the previous checkpoint"):
+        used = fresh.resume()
+    assert used.name == PREVIOUS and fresh.update == 4
+    expected = runner(tmp_path / "other", updates=12).run()
+    resumed = fresh.run()
+    np.testing.assert_array_equal(expected["mean"], resumed["mean"])
+
+
+def test_no_good_checkpoint_is_a_clear_error(tmp_path: Path) -> None:
+    with pytest.raises(CheckpointError, match=r"no usable checkpoint.*latest\.npz' does not exist"):
+        load_checkpoint(tmp_path)
+    (tmp_path / LATEST).write_bytes(b"x")
+    (tmp_path / PREVIOUS).write_bytes(b"")
+    with pytest.raises(CheckpointError, match=r"latest\.npz' is truncated.*previous\.npz' is"):
+        load_checkpoint(tmp_path)
+
+
+def test_a_checkpoint_of_another_run_is_refused(tmp_path: Path) -> None:
+    run = runner(tmp_path)
+    run.step()
+    run.save()
+    other = SessionRunner(
+        TASK,
+        make,
+        paper_reaching_schedule(),
+        2,
+        20,
+        seed=3,
+        checkpoint=CheckpointPolicy(tmp_path),
+        metadata={"config": {"a": [1, 3.5]}},
+    )
+    with pytest.raises(CheckpointError, match=r"another configuration \(config.a"):
+        other.resume()
+    reseeded = SessionRunner(
+        TASK, make, paper_reaching_schedule(), 2, 20, seed=4, checkpoint=CheckpointPolicy(tmp_path)
+    )
+    with pytest.raises(CheckpointError, match="seed = 3, this run has 4"):
+        reseeded.resume()
+
+
+# ------------------------------------------------------------------ killed subprocesses
+CONFIG = """
+[experiment]
+name = "slow"
+sessions = 2
+updates = 40
+seed = 7
+
+[task]
+kind = "custom"
+factory = "_slow_tasks:make_slow"
+delay = 0.01
+
+[schedule]
+kind = "paper"
+
+[optimizer]
+preset = "pi2cma"
+covar = 0.1
+covar_min = 0.1
+evolution_paths = true
+
+[checkpoint]
+every = 2
+"""
+
+
+def start(config: Path, out: Path) -> subprocess.Popen[str]:
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), *sys.path])}
+    return subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "pi2cma.cli",
+            "run",
+            "--config",
+            str(config),
+            "--out",
+            str(out),
+            "--quiet",
+        ],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def wait_for_update(folder: Path, update: int, process: subprocess.Popen[str]) -> int:
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        assert process.poll() is None, process.communicate()
+        try:
+            reached = int(read_checkpoint_file(folder / LATEST)["update"])
+        except CheckpointError:
+            reached = -1
+        if reached >= update:
+            return reached
+        time.sleep(0.02)
+    raise AssertionError("no checkpoint in time")
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory: pytest.TempPathFactory) -> dict[str, np.ndarray]:
+    folder = tmp_path_factory.mktemp("full")
+    (folder / "slow.toml").write_text(CONFIG.replace("delay = 0.01", "delay = 0.0"))
+    assert (
+        main(["run", "--config", str(folder / "slow.toml"), "--out", str(folder), "--quiet"]) == 0
+    )
+    with np.load(folder / "slow" / "history.npz") as data:
+        return {key: data[key] for key in data.files}
+
+
+@pytest.mark.parametrize("signum", [signal.SIGKILL, signal.SIGTERM])
+def test_killed_run_resumes_to_the_uninterrupted_history(
+    tmp_path: Path, uninterrupted: dict[str, np.ndarray], signum: int
+) -> None:
+    config = tmp_path / "slow.toml"
+    config.write_text(CONFIG)
+    process = start(config, tmp_path)
+    reached = wait_for_update(tmp_path / "slow" / "checkpoints", 6, process)
+    process.send_signal(signum)
+    _, stderr = process.communicate(timeout=60)
+    if signum == signal.SIGKILL:
+        assert process.returncode == -signal.SIGKILL
+    else:  # checkpoints at the end of the update in progress, one line, exit 128 + 15
+        assert process.returncode == 128 + signal.SIGTERM, stderr
+        lines = stderr.strip().splitlines()
+        assert len(lines) == 1 and "interrupted by SIGTERM" in lines[0], stderr
+    stopped = int(read_checkpoint_file(tmp_path / "slow" / "checkpoints" / LATEST)["update"])
+    assert reached <= stopped < 40
+    assert not (tmp_path / "slow" / "history.npz").exists()
+    # resume with another backend: the result does not depend on it
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        code = main(["run", "--resume", str(tmp_path / "slow"), "--quiet", "--workers", "2"])
+    assert code == 0
+    with np.load(tmp_path / "slow" / "history.npz") as data:
+        assert set(data.files) == set(uninterrupted)
+        for key in {k for k in uninterrupted if not k.endswith("pid")}:  # pid: who ran it
+            np.testing.assert_array_equal(uninterrupted[key], data[key], err_msg=key)
+
+
+def test_resume_refuses_overrides_and_other_configs(
+    tmp_path: Path, uninterrupted: dict[str, np.ndarray], capsys: pytest.CaptureFixture[str]
+) -> None:
+    config = tmp_path / "slow.toml"
+    config.write_text(
+        CONFIG.replace("delay = 0.01", "delay = 0.0").replace("updates = 40", "updates = 6")
+    )
+    assert main(["run", "--config", str(config), "--out", str(tmp_path), "--quiet"]) == 0
+    folder = tmp_path / "slow"
+    assert main(["run", "--resume", str(folder), "--updates", "9"]) == 2
+    assert "--updates cannot be combined with --resume" in capsys.readouterr().err
+    text = (folder / "config.toml").read_text()
+    (folder / "config.toml").write_text(text.replace("seed = 7", "seed = 8"))
+    assert main(["run", "--resume", str(folder), "--quiet"]) == 1
+    assert "seed = 7, this run has 8" in capsys.readouterr().err
+    assert main(["run", "--resume", str(tmp_path / "nowhere")]) == 2
+
+
+def test_run_sessions_resume_flag(tmp_path: Path) -> None:
+    policy = CheckpointPolicy(tmp_path, every=5)
+    first = run_sessions(TASK, make, paper_reaching_schedule(), 2, 10, 1, checkpoint=policy)
+    again = run_sessions(
+        TASK, make, paper_reaching_schedule(), 2, 10, 1, checkpoint=policy, resume=True
+    )
+    np.testing.assert_array_equal(first["mean"], again["mean"])
