@@ -202,7 +202,8 @@ def reaching_claims(
                 "Perturbing proximal joints changes the distance to the target more (5.1)",
                 "decreasing proximal → distal",
                 sensitivity_decreasing,
-                "mean distance difference over the targets decreases with the joint index",
+                "mean |distance difference| decreases with the joint index, on the paper's target"
+                " and averaged over a grid of 80 reachable targets",
                 sensitivity_decreasing,
             )
         )

@@ -15,11 +15,10 @@ from .outputs import write_config, write_history, write_summary
 
 
 def sensitivity_for(task: ReachingArm) -> Any:
-    """Section 5.1's sensitivity analysis over the paper's target and a grid of targets."""
-    from ..analysis.sensitivity import reachable_targets, sensitivity
+    """Section 5.1's sensitivity analysis: the paper's target and a grid of reachable targets."""
+    from ..analysis.sensitivity import paper_sensitivity
 
-    targets = np.vstack([np.array([[0.0, 0.5]]), reachable_targets(task)])
-    return sensitivity(task, targets)
+    return paper_sensitivity(task)
 
 
 def reaching_summary(
@@ -28,7 +27,8 @@ def reaching_summary(
     from ..analysis.sensitivity import sensitivity_order
 
     covar_min = config.optimizer.get("covar_min") or float(config.optimizer.get("covar", 0.1))
-    claims = reaching_claims(history, task, float(covar_min), bool(sensitivity_order(result)))
+    decreasing = bool(sensitivity_order(result.paper)) and bool(sensitivity_order(result.grid))
+    claims = reaching_claims(history, task, float(covar_min), decreasing)
     summary = summarize(claims)
     summary["experiment"] = config.name
     summary["sessions"] = config.sessions

@@ -17,9 +17,11 @@ def run_sensitivity(out: str | Path) -> Path:
     task = ReachingArm()
     out_dir = Path(out) / "sensitivity"
     out_dir.mkdir(parents=True, exist_ok=True)
-    result = sensitivity_for(task)
-    summary = {"experiment": "sensitivity", **result.to_dict()}
-    summary["decreasing_proximal_to_distal"] = bool(sensitivity_order(result))
+    study = sensitivity_for(task)
+    summary = {"experiment": "sensitivity", **study.to_dict()}
+    summary["decreasing_proximal_to_distal"] = bool(sensitivity_order(study.paper)) and bool(
+        sensitivity_order(study.grid)
+    )
     write_summary(out_dir, summary)
-    figure8(result, out_dir)
+    figure8(study, out_dir)
     return out_dir

@@ -198,6 +198,9 @@ class _Simulator:
     """The MuJoCo side: models per ball height, initial states, batched chunked rollouts."""
 
     def __init__(self, config: TBallConfig) -> None:
+        # MuJoCo picks its GL backend at its first import: choose headless EGL before it, so
+        # that frames can still be rendered later in this process (tball_render).
+        os.environ.setdefault("MUJOCO_GL", "egl")
         import mujoco  # lazy: `import pi2cma` must not import MuJoCo
         from mujoco import batch as mujoco_batch
 

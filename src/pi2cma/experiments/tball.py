@@ -1,0 +1,76 @@
+"""The T-ball experiment of Section 4.1 (Figure 3), from configuration to files."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..analysis.claims import summarize
+from ..analysis.tball_claims import tball_claims
+from ..runner import run_sessions
+from ..tasks.base import RolloutResult
+from .config import ExperimentConfig
+from .outputs import write_config, write_history, write_summary
+
+
+class RecordingSamples:
+    """Wrap a task so that the history also keeps every rollout's parameters (``samples``
+    (S, U, K, M, B)), which Figure 3 needs for the bat trajectories of the exploration trials."""
+
+    def __init__(self, task: Any) -> None:
+        self.task = task
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.task, name)
+
+    def rollout(self, samples: Any, context: Any) -> RolloutResult:
+        result: RolloutResult = self.task.rollout(samples, context)
+        if np.shape(samples)[-3] == 1:  # the evaluation rollout of the mean: already in `mean`
+            return result
+        return RolloutResult(result.costs, {**result.record, "samples": np.asarray(samples)})
+
+
+def tball_summary(history: dict[str, np.ndarray], config: ExperimentConfig) -> dict[str, Any]:
+    target_y = tuple(config.task.get("target_y", (-1.5, -1.0)))
+    summary = summarize(tball_claims(history, (float(target_y[0]), float(target_y[1]))))
+    summary.update(
+        experiment=config.name,
+        sessions=config.sessions,
+        updates=config.updates,
+        seed=config.seed,
+    )
+    return summary
+
+
+def draw_tball(
+    out_dir: Path, config: ExperimentConfig, history: dict[str, np.ndarray]
+) -> list[Path]:
+    from ..plots.tball import plot_tball
+
+    return plot_tball(history, config.build_task(), out_dir)
+
+
+def run_tball(
+    config: ExperimentConfig, out: str | Path, progress: bool = True, figures: bool = True
+) -> Path:
+    """Run the configured T-ball sessions and write ``OUT/tball/``; returns the folder."""
+    task = config.build_task()
+    out_dir = Path(out) / config.name
+    out_dir.mkdir(parents=True, exist_ok=True)
+    write_config(out_dir, config, header="Resolved configuration; rerun: pi2cma run --config THIS")
+    history = run_sessions(
+        RecordingSamples(task),  # type: ignore[arg-type]
+        config.optimizer_factory(task),
+        config.build_schedule(),
+        config.sessions,
+        config.updates,
+        seed=config.seed,
+        progress=progress,
+    )
+    write_history(out_dir, history)
+    write_summary(out_dir, tball_summary(history, config))
+    if figures:
+        draw_tball(out_dir, config, history)
+    return out_dir
