@@ -1,0 +1,280 @@
+"""Gymnasium adapters (extra ``pi2cma[gym]``): tasks as environments, and PI²-CMA on any env.
+
+Two directions:
+
+* :class:`TaskEnv` (and :class:`ReachingEnv`, :class:`TBallEnv`) exposes a pi2cma task as a
+  Gymnasium environment whose episode is **one step = one rollout**: the action is a flattened
+  parameter vector θ (M·B,), the observation is the task's context (goal, ball height), the
+  reward is minus the rollout's total cost, and ``info["costs"]`` holds the per-time-step costs
+  (N,) (terminal cost in the last step) — so episodic black-box learners can use the tasks, and
+  per-time-step ones can read the costs.  Registered as ``pi2cma/Reaching-v0`` and
+  ``pi2cma/TBall-v0``.
+* :func:`optimize` learns an **open-loop** policy — a :class:`~pi2cma.policies.basis.BasisPolicy`
+  (a_t = g_tᵀ θ_m for action dimension m) or a :class:`~pi2cma.policies.dmp.DMP` (a_t = y_t, its
+  positions) — for **any** Gymnasium environment with a continuous (Box) action space, with
+  PI²-CMA: per-step rewards become per-step costs (c_t = −r_t; zero after the episode ends).
+  Every rollout resets the environment with the same seed, so the learner optimises one
+  deterministic initial state.
+
+gymnasium is imported when this module is; ``import pi2cma`` does not import it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+try:
+    import gymnasium
+    from gymnasium import spaces
+except ImportError as error:  # pragma: no cover - the test extra installs it
+    raise ImportError("pi2cma.gym needs gymnasium: pip install 'pi2cma[gym]'") from error
+
+from .core._validation import FloatArray
+from .core.optimizer import PI2CMA, Optimizer
+from .policies.basis import BasisPolicy
+from .policies.dmp import DMP
+from .tasks.base import Task
+
+__all__ = ["OptimizeResult", "ReachingEnv", "TBallEnv", "TaskEnv", "optimize"]
+
+
+class TaskEnv(gymnasium.Env[FloatArray, FloatArray]):
+    """A pi2cma task as a one-step Gymnasium environment (one step = one rollout).
+
+    Parameters
+    ----------
+    task
+        The task (``rollout(samples (K, M, B), context)``).
+    context
+        Its context (goal (2,), ball height offset, ...); ``reset(options={"context": c})``
+        changes it.  It is the observation, (C,) float64 (a scalar becomes (1,)).
+    param_bound
+        The action space is the box [−param_bound, param_bound]^(M·B) of parameter vectors.
+    context_bound
+        The observation space is the box [−context_bound, context_bound]^C.
+
+    ``step(action)`` returns the context, reward −Σ_t c_t, ``terminated=True`` and
+    ``info = {"costs": (N,), "cost": float, **record}`` (record: e.g. the T-ball ``landing``).
+    """
+
+    metadata: dict[str, Any] = {"render_modes": []}  # noqa: RUF012 - the Gymnasium convention
+
+    def __init__(
+        self, task: Task, context: Any, param_bound: float = 1e3, context_bound: float = 1e3
+    ) -> None:
+        super().__init__()
+        if not np.isfinite(param_bound) or param_bound <= 0:
+            raise ValueError(f"param_bound must be a finite number > 0, got {param_bound!r}")
+        self.task = task
+        self._default_context = context
+        self.context = context
+        n_params = task.n_dims * task.n_params
+        self.action_space = spaces.Box(-param_bound, param_bound, (n_params,), np.float64)
+        shape = self._observation().shape
+        self.observation_space = spaces.Box(-context_bound, context_bound, shape, np.float64)
+
+    def _observation(self) -> FloatArray:
+        return np.atleast_1d(np.asarray(self.context, dtype=np.float64)).copy()
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[FloatArray, dict[str, Any]]:
+        super().reset(seed=seed)
+        self.context = (options or {}).get("context", self._default_context)
+        return self._observation(), {"context": self._observation()}
+
+    def step(self, action: Any) -> tuple[FloatArray, float, bool, bool, dict[str, Any]]:
+        params = np.asarray(action, dtype=np.float64)
+        if params.shape != self.action_space.shape:
+            raise ValueError(
+                f"action must be a parameter vector of shape (M·B,) = {self.action_space.shape}, "
+                f"got {params.shape}"
+            )
+        samples = params.reshape(1, self.task.n_dims, self.task.n_params)
+        result = self.task.rollout(samples, self.context)
+        costs = np.asarray(result.costs[0], dtype=np.float64)
+        info: dict[str, Any] = {"costs": costs, "cost": float(costs.sum())}
+        info.update({k: np.asarray(v)[0] for k, v in result.record.items()})
+        return self._observation(), -float(costs.sum()), True, False, info
+
+
+class ReachingEnv(TaskEnv):
+    """The 10-link reaching arm (Appendix B) as a one-step environment; goal default g1."""
+
+    def __init__(
+        self, goal: Any = (0.0, 0.5), param_bound: float = 1e3, **arm_options: Any
+    ) -> None:
+        from .tasks.reaching import ReachingArm
+
+        super().__init__(ReachingArm(**arm_options), np.asarray(goal, dtype=float), param_bound)
+
+
+class TBallEnv(TaskEnv):
+    """The T-ball task (Appendix A, MuJoCo) as a one-step environment; context = ball height
+    offset (m).  One MuJoCo thread by default (a Gymnasium env is stepped one rollout at a
+    time)."""
+
+    def __init__(
+        self, ball_offset: float = 0.0, param_bound: float = 1e3, **task_options: Any
+    ) -> None:
+        from .tasks.tball import TBall
+
+        task_options.setdefault("n_threads", 1)
+        super().__init__(TBall(**task_options), float(ball_offset), param_bound)
+
+
+for _id, _entry in (("pi2cma/Reaching-v0", "ReachingEnv"), ("pi2cma/TBall-v0", "TBallEnv")):
+    if _id not in gymnasium.registry:
+        gymnasium.register(id=_id, entry_point=f"pi2cma.gym:{_entry}")
+
+
+# ------------------------------------------------------------------------ optimize any env
+@dataclass(frozen=True)
+class _OpenLoop:
+    """An open-loop policy: actions (N, A) of parameters (A, B), and its basis (N, B)."""
+
+    basis: FloatArray
+    actions: Callable[[FloatArray], FloatArray]
+    initial: FloatArray
+
+    @property
+    def n_steps(self) -> int:
+        return int(self.basis.shape[0])
+
+
+def _open_loop(policy: BasisPolicy | DMP, n_actions: int) -> _OpenLoop:
+    if isinstance(policy, BasisPolicy):
+        basis = policy.basis
+        return _OpenLoop(
+            basis,
+            lambda theta: np.swapaxes(theta @ basis.T, -1, -2),
+            np.zeros((n_actions, basis.shape[1])),
+        )
+    if isinstance(policy, DMP):
+        if policy.n_dims != n_actions:
+            raise ValueError(
+                f"policy (a DMP) must have one dimension per action, {n_actions}, got "
+                f"{policy.n_dims}"
+            )
+        return _OpenLoop(
+            policy.basis,
+            lambda theta: policy.trajectory(theta)[0],
+            np.zeros((n_actions, policy.n_basis)),
+        )
+    raise TypeError(f"policy must be a BasisPolicy or a DMP, got {type(policy).__name__}")
+
+
+@dataclass(frozen=True)
+class OptimizeResult:
+    """What :func:`optimize` learned.
+
+    mean
+        (A, B) the final parameters; ``actions`` (N, A) their open-loop action sequence.
+    cost
+        (U + 1,) total cost of the mean policy before each update and after the last.
+    rollout_costs
+        (U, K) total cost of every rollout.
+    exploration
+        (U + 1, A) λ_m of each action dimension's covariance.
+    optimizer
+        The optimizer, to continue learning (``ask``/``tell``).
+    """
+
+    mean: FloatArray
+    actions: FloatArray
+    cost: FloatArray
+    rollout_costs: FloatArray
+    exploration: FloatArray
+    optimizer: Optimizer
+
+
+def rollout_costs(
+    env: gymnasium.Env[Any, Any], actions: FloatArray, reset_seed: int | None
+) -> FloatArray:
+    """Per-step costs (N,) = −rewards of playing ``actions`` (N, A) open loop from
+    ``env.reset(seed=reset_seed)``; actions are clipped to the action space; steps after the
+    episode ends cost 0."""
+    space = env.action_space
+    assert isinstance(space, spaces.Box)
+    costs = np.zeros(actions.shape[0])
+    env.reset(seed=reset_seed)
+    for step, action in enumerate(actions):
+        clipped = np.clip(action, space.low, space.high).astype(space.dtype)
+        _, reward, terminated, truncated, _ = env.step(clipped)
+        costs[step] = -float(reward)
+        if terminated or truncated:
+            break
+    return costs
+
+
+def optimize(
+    env: gymnasium.Env[Any, Any],
+    policy: BasisPolicy | DMP,
+    n_updates: int = 50,
+    n_samples: int = 10,
+    covar: Any = 1.0,
+    eliteness: float = 10.0,
+    seed: int = 0,
+    reset_seed: int | None = 0,
+    initial_mean: Any = None,
+    optimizer: Callable[..., Optimizer] = PI2CMA,
+    **options: Any,
+) -> OptimizeResult:
+    """Learn an open-loop policy for ``env`` with PI²-CMA (per-step rewards → per-step costs).
+
+    Parameters
+    ----------
+    env
+        Any Gymnasium environment with a ``Box`` action space of A dimensions.
+    policy
+        ``BasisPolicy`` (a_t,m = g_tᵀ θ_m over its N steps) or ``DMP`` with A dimensions
+        (a_t = y_t over its T steps); θ is (A, B).  The episode is played for N steps (or
+        until it ends).
+    n_updates, n_samples, covar, eliteness
+        U updates of K rollouts; initial covariance (scalar, (A,) or (A, B, B)); h.
+    seed
+        Seed of the optimizer's Generator.
+    reset_seed
+        Seed passed to every ``env.reset`` (None: a fresh random start each rollout — a noisy
+        task).
+    initial_mean
+        θ_init (A, B); default zeros.
+    optimizer
+        The optimizer class (default :class:`~pi2cma.PI2CMA`); ``options`` are its keywords
+        (e.g. ``covar_min=0.01``, ``evolution_paths=True``).
+    """
+    space = env.action_space
+    if not isinstance(space, spaces.Box) or len(space.shape) != 1:
+        raise TypeError(
+            f"env must have a 1-D Box (continuous) action space, got {env.action_space!r}"
+        )
+    if n_updates < 1:
+        raise ValueError(f"n_updates must be >= 1, got {n_updates!r}")
+    plan = _open_loop(policy, int(space.shape[0]))
+    mean = plan.initial if initial_mean is None else np.asarray(initial_mean, dtype=float)
+    opt = optimizer(
+        mean,
+        covar,
+        basis=plan.basis,
+        n_samples=n_samples,
+        eliteness=eliteness,
+        rng=seed,
+        **options,
+    )
+    cost = np.zeros(n_updates + 1)
+    totals = np.zeros((n_updates, n_samples))
+    exploration = np.zeros((n_updates + 1, space.shape[0]))
+    for update in range(n_updates):
+        cost[update] = rollout_costs(env, plan.actions(opt.mean), reset_seed).sum()
+        exploration[update] = opt.exploration
+        samples = opt.ask()  # (K, A, B)
+        costs = np.stack([rollout_costs(env, plan.actions(s), reset_seed) for s in samples])
+        totals[update] = costs.sum(axis=1)
+        opt.tell(samples, costs)
+    cost[-1] = rollout_costs(env, plan.actions(opt.mean), reset_seed).sum()
+    exploration[-1] = opt.exploration
+    return OptimizeResult(opt.mean, plan.actions(opt.mean), cost, totals, exploration, opt)

@@ -1,0 +1,80 @@
+"""Gymnasium adapters: tasks as environments (checker passes, costs in info), and PI²-CMA
+learning an open-loop policy on a classic-control environment."""
+
+from __future__ import annotations
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+from pi2cma.gym import ReachingEnv, TBallEnv, optimize, rollout_costs
+from pi2cma.policies.basis import BasisPolicy
+from pi2cma.policies.dmp import DMP
+from pi2cma.tasks.reaching import ReachingArm
+
+
+def test_reaching_env_passes_the_checker_and_reports_per_step_costs() -> None:
+    env = ReachingEnv()
+    check_env(env, skip_render_check=True)
+    obs, info = env.reset(seed=1)
+    np.testing.assert_array_equal(obs, [0.0, 0.5])
+    theta = np.random.default_rng(0).normal(0, 10, 30)
+    obs, reward, terminated, truncated, info = env.step(theta)
+    expected = ReachingArm().rollout(theta.reshape(1, 10, 3), np.array([0.0, 0.5])).costs[0]
+    np.testing.assert_array_equal(info["costs"], expected)
+    assert info["costs"].shape == (50,)
+    assert reward == -expected.sum() and terminated and not truncated
+    obs, _ = env.reset(options={"context": np.array([0.0, 0.25])})
+    np.testing.assert_array_equal(obs, [0.0, 0.25])
+    assert env.step(np.zeros(30))[1] == pytest.approx(-1e4 * (1 + 0.25**2))
+    registered = gymnasium.make("pi2cma/Reaching-v0")
+    assert registered.action_space.shape == (30,)
+    registered.close()
+
+
+def test_tball_env_passes_the_checker() -> None:
+    env = TBallEnv()
+    check_env(env, skip_render_check=True)
+    env.reset(seed=0)
+    theta = env.task.initial_mean().ravel()
+    _, reward, terminated, _, info = env.step(theta)
+    assert terminated and info["costs"].shape == (env.task.n_steps,)
+    assert info["landing"].shape == (2,)
+    assert reward == pytest.approx(-info["cost"])
+
+
+def test_bad_actions_are_named() -> None:
+    env = ReachingEnv()
+    env.reset()
+    with pytest.raises(ValueError, match=r"action must be a parameter vector of shape"):
+        env.step(np.zeros(7))
+
+
+def test_optimize_improves_pendulum_with_a_basis_policy() -> None:
+    env = gymnasium.make("Pendulum-v1")
+    policy = BasisPolicy(duration=5.0, dt=0.05, n_basis=10, width=0.3)
+    result = optimize(env, policy, n_updates=40, covar=4.0, covar_min=0.05, reset_seed=3)
+    assert result.cost.shape == (41,) and result.rollout_costs.shape == (40, 10)
+    assert result.actions.shape == (100, 1)
+    # the mean's cost is the cost of its actions, replayed
+    np.testing.assert_allclose(result.cost[-1], rollout_costs(env, result.actions, 3).sum())
+    assert result.cost[-1] < 0.8 * result.cost[0]  # ≈ 797 → ≈ 520
+    assert result.cost[-10:].max() < result.cost[0]
+    # deterministic: the same seeds give the same learning curve
+    again = optimize(env, policy, n_updates=5, covar=4.0, covar_min=0.05, reset_seed=3)
+    np.testing.assert_array_equal(again.cost[:5], result.cost[:5])
+
+
+def test_optimize_with_a_dmp_policy() -> None:
+    env = gymnasium.make("Pendulum-v1")
+    dmp = DMP([0.0], [0.0], n_basis=8, duration=4.0, dt=0.05, alpha_g=None, forcing_scale=50.0)
+    result = optimize(env, dmp, n_updates=15, covar=4.0, covar_min=0.05, reset_seed=3)
+    assert result.actions.shape == (dmp.n_steps, 1)
+    assert result.cost[-1] < result.cost[0]
+
+
+def test_optimize_rejects_discrete_envs() -> None:
+    env = gymnasium.make("CartPole-v1")
+    with pytest.raises(TypeError, match="1-D Box"):
+        optimize(env, BasisPolicy())
