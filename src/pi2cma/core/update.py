@@ -245,6 +245,28 @@ def update_unchecked(
         else:
             raw_covar = weighted_covariance(weights, deviations)
 
+    new_covar, new_paths = finish_covariance(
+        mean, covar, new_mean, raw_covar, weights, config, paths, bounded_steps
+    )
+    return new_mean, new_covar, UpdateInfo(probabilities, weights, time_weights, new_paths)
+
+
+def finish_covariance(
+    mean: FloatArray,
+    covar: FloatArray,
+    new_mean: FloatArray,
+    raw_covar: FloatArray,
+    weights: FloatArray,
+    config: UpdateConfig,
+    paths: PathState | None,
+    bounded_steps: bool,
+) -> tuple[FloatArray, PathState | None]:
+    """From the probability-weighted estimate ``raw_covar`` (..., M, B, B) to the new covariance:
+    covar_update, evolution paths, bounds, learning rate, symmetrisation (ALGORITHM.md §§7–8).
+
+    ``bounded_steps``: ``raw_covar`` is already the average of per-step bounded matrices.
+    Shared by :func:`update_unchecked` and the compiled kernels.
+    """
     new_paths: PathState | None = None
     if config.covar_update == "fixed":
         new_covar = covar
@@ -264,8 +286,7 @@ def update_unchecked(
 
     if config.covar_update == "adapt" and config.learning_rate < 1.0:
         new_covar = (1.0 - config.learning_rate) * covar + config.learning_rate * new_covar
-    new_covar = symmetrize(new_covar)
-    return new_mean, new_covar, UpdateInfo(probabilities, weights, time_weights, new_paths)
+    return symmetrize(new_covar), new_paths
 
 
 def validate_update_inputs(
