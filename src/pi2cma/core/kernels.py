@@ -1,0 +1,166 @@
+"""Choice of the compute kernel behind :func:`~pi2cma.core.update.update`.
+
+``"numpy"`` (always available) is the reference.  ``"numba"`` is the fused compiled per-time-step
+update of :mod:`pi2cma.core._numba_kernels` (the ``numba`` extra); numba is imported only when
+that kernel is first used, and compiled code is cached on disk.  The numba kernel covers
+per-time-step updates with ``pi2`` weighting, ``covar`` projection, ``linear`` temporal weights
+and absolute bounds (per step or after averaging), without ``diagonal``; the learning rate,
+evolution paths and ``fixed``/``decay`` covariance updates are shared numpy code.  Anything
+else raises ``ValueError`` rather than silently running another kernel.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+from typing import Literal
+
+import numpy as np
+
+from ._validation import FloatArray, as_float_array
+from .config import UpdateConfig
+from .paths import PathState
+from .update import (
+    UpdateInfo,
+    finish_covariance,
+    linear_time_weights,
+    update_unchecked,
+    validate_update_inputs,
+)
+from .weighting import default_eliteness
+
+Kernel = Literal["numpy", "numba"]
+KERNELS: tuple[str, ...] = ("numpy", "numba")
+
+
+def available_kernels() -> tuple[str, ...]:
+    """The kernels that can run here: ``("numpy",)``, plus ``"numba"`` if numba is installed."""
+    if importlib.util.find_spec("numba") is None:
+        return ("numpy",)
+    return KERNELS
+
+
+def kernel_unsupported(kernel: str, config: UpdateConfig) -> str | None:
+    """Why ``kernel`` cannot run ``config`` (a message), or None if it can."""
+    if kernel not in KERNELS:
+        return f"kernel must be one of {', '.join(repr(k) for k in KERNELS)}, got {kernel!r}"
+    if kernel == "numpy":
+        return None
+    if kernel not in available_kernels():
+        return "kernel='numba' needs numba: pip install 'pi2cma[numba]'"
+    wanted = {
+        "weighting": "pi2",
+        "projection": "covar",
+        "temporal": "linear",
+        "episodic": False,
+        "diagonal": False,
+        "covar_min_relative": None,
+    }
+    for name, value in wanted.items():
+        if getattr(config, name) != value:
+            return (
+                f"kernel='numba' supports {name}={value!r} only, got "
+                f"{name}={getattr(config, name)!r}; use kernel='numpy'"
+            )
+    return None
+
+
+def check_kernel(kernel: str, config: UpdateConfig) -> None:
+    """Raise ``ValueError`` if ``kernel`` cannot run ``config``."""
+    reason = kernel_unsupported(kernel, config)
+    if reason is not None:
+        raise ValueError(reason)
+
+
+def _numba_update(
+    mean: FloatArray,
+    covar: FloatArray,
+    samples: FloatArray,
+    costs: FloatArray,
+    basis: FloatArray,
+    config: UpdateConfig,
+    paths: PathState | None,
+) -> tuple[FloatArray, FloatArray, UpdateInfo]:
+    from ._numba_kernels import pi2cma_kernel
+
+    n_dims, n_params = mean.shape[-2:]
+    n_samples, n_steps = costs.shape[-2:]
+    m3 = np.ascontiguousarray(mean.reshape(-1, n_dims, n_params))
+    c4 = np.ascontiguousarray(covar.reshape(-1, n_dims, n_params, n_params))
+    s4 = np.ascontiguousarray(samples.reshape(-1, n_samples, n_dims, n_params))
+    k3 = np.ascontiguousarray(costs.reshape(-1, n_samples, n_steps))
+    new_mean = np.empty_like(m3)
+    raw_covar = np.empty_like(c4)
+    probabilities = np.empty_like(k3)
+    eliteness = (
+        default_eliteness("pi2", n_samples) if config.eliteness is None else config.eliteness
+    )
+    bounded = (  # per-step boundcovar inside the kernel (Alg. 1 line 24)
+        config.covar_update == "adapt"
+        and config.bound == "per_step"
+        and (config.covar_min is not None or config.covar_max is not None)
+    )
+    floor = -math.inf if config.covar_min is None else float(config.covar_min)
+    cap = math.inf if config.covar_max is None else float(config.covar_max)
+    pi2cma_kernel(
+        m3, c4, s4, k3, np.ascontiguousarray(basis, dtype=np.float64), float(eliteness),
+        floor, cap, bounded, new_mean, raw_covar, probabilities,
+    )
+    new_mean_b = new_mean.reshape(mean.shape)
+    raw_b = raw_covar.reshape(covar.shape)
+    probs_b = probabilities.reshape(costs.shape)
+    time_weights = linear_time_weights(n_steps)
+    weights = probs_b @ time_weights  # P̄_k
+    new_covar, new_paths = finish_covariance(
+        mean, covar, new_mean_b, raw_b, weights, config, paths, bounded
+    )
+    return new_mean_b, new_covar, UpdateInfo(probs_b, weights, time_weights, new_paths)
+
+
+def update_unchecked_with_kernel(
+    kernel: str,
+    mean: FloatArray,
+    covar: FloatArray,
+    samples: FloatArray,
+    costs: FloatArray,
+    basis: FloatArray | None,
+    config: UpdateConfig,
+    paths: PathState | None = None,
+) -> tuple[FloatArray, FloatArray, UpdateInfo]:
+    """:func:`~pi2cma.core.update.update_unchecked` run by ``kernel`` (inputs assumed valid).
+
+    Episodic costs ((..., K)) always take the numpy path: there is nothing to fuse.
+    """
+    if kernel == "numpy" or costs.ndim == mean.ndim - 1:
+        return update_unchecked(mean, covar, samples, costs, basis, config, paths)
+    check_kernel(kernel, config)
+    if basis is None:
+        raise ValueError("kernel='numba' needs basis (N, B) for the covar projection")
+    return _numba_update(mean, covar, samples, costs, basis, config, paths)
+
+
+def update_with_kernel(
+    kernel: Kernel,
+    mean: object,
+    covar: object,
+    samples: object,
+    costs: object,
+    basis: object | None = None,
+    config: UpdateConfig | None = None,
+    paths: PathState | None = None,
+) -> tuple[FloatArray, FloatArray, UpdateInfo]:
+    """:func:`~pi2cma.core.update.update` with a choice of kernel (``"numpy"`` or ``"numba"``).
+
+    Same arguments, shapes, validation and results (to ≤ 1e-12) as ``update``.
+    """
+    config = config if config is not None else UpdateConfig()
+    check_kernel(kernel, config)
+    mean_a = as_float_array("mean", mean)
+    covar_a = as_float_array("covar", covar)
+    samples_a = as_float_array("samples", samples)
+    costs_a = as_float_array("costs", costs)
+    basis_a = None if basis is None else as_float_array("basis", basis)
+    validate_update_inputs(mean_a, covar_a, samples_a, costs_a, basis_a, config)
+    return update_unchecked_with_kernel(
+        kernel, mean_a, covar_a, samples_a, costs_a, basis_a, config, paths
+    )

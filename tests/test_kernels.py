@@ -1,0 +1,120 @@
+"""The compiled (numba) update kernel against the numpy reference, ≤ 1e-12 per update."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from pi2cma import UpdateConfig, update
+from pi2cma.core._clamp3 import clamp3_entries
+from pi2cma.core._numba_kernels import clamp3
+from pi2cma.core.kernels import (
+    available_kernels,
+    check_kernel,
+    update_with_kernel,
+)
+
+TOL = 1e-12
+
+
+def test_numba_is_available_in_the_test_environment() -> None:
+    assert available_kernels() == ("numpy", "numba")
+
+
+@st.composite
+def problems(draw: st.DrawFn) -> tuple[dict[str, np.ndarray], UpdateConfig]:
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    n_params = draw(st.sampled_from([3, 3, 2, 4]))
+    n_samples = draw(st.integers(2, 10))
+    n_steps = draw(st.integers(1, 12))
+    n_dims = draw(st.integers(1, 3))
+    batch = draw(st.sampled_from([(), (1,), (3,)]))
+    basis = rng.random((n_steps, n_params)) + 0.01
+    factor = rng.normal(size=(*batch, n_dims, n_params, n_params)) * 0.5
+    covar = factor @ np.swapaxes(factor, -1, -2) + 0.1 * np.eye(n_params)
+    mean = rng.normal(size=(*batch, n_dims, n_params))
+    samples = mean[..., None, :, :] + rng.normal(size=(*batch, n_samples, n_dims, n_params))
+    costs = rng.exponential(size=(*batch, n_samples, n_steps))
+    if draw(st.booleans()):
+        costs[..., :, -1] += 1e4 * rng.random((*batch, n_samples))  # terminal cost dominates
+    config = UpdateConfig(
+        eliteness=draw(st.sampled_from([None, 10.0, 1.0, 30.0])),
+        covar_min=draw(st.sampled_from([None, 0.1, 0.5])),
+        covar_max=draw(st.sampled_from([None, 2.0])),
+        bound=draw(st.sampled_from(["per_step", "after_averaging"])),
+        covar_update=draw(st.sampled_from(["adapt", "adapt", "fixed", "decay"])),
+        learning_rate=draw(st.sampled_from([1.0, 0.3])),
+        evolution_paths=draw(st.booleans()),
+    )
+    data = {"mean": mean, "covar": covar, "samples": samples, "costs": costs, "basis": basis}
+    return data, config
+
+
+@settings(max_examples=150, deadline=None)
+@given(problems())
+def test_numba_kernel_matches_numpy(problem: tuple[dict[str, np.ndarray], UpdateConfig]) -> None:
+    data, config = problem
+    args = (data["mean"], data["covar"], data["samples"], data["costs"], data["basis"], config)
+    mean_np, covar_np, info_np = update(*args)
+    mean_nb, covar_nb, info_nb = update_with_kernel("numba", *args)
+    scale = max(1.0, float(np.abs(covar_np).max()))
+    np.testing.assert_allclose(mean_nb, mean_np, rtol=0, atol=TOL * max(1.0, np.abs(mean_np).max()))
+    np.testing.assert_allclose(covar_nb, covar_np, rtol=0, atol=TOL * scale)
+    np.testing.assert_allclose(info_nb.probabilities, info_np.probabilities, rtol=0, atol=TOL)
+    np.testing.assert_allclose(info_nb.weights, info_np.weights, rtol=0, atol=TOL)
+    if info_np.paths is not None:
+        assert info_nb.paths is not None
+        np.testing.assert_allclose(info_nb.paths.sigma, info_np.paths.sigma, rtol=0, atol=TOL)
+
+
+@settings(max_examples=100, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), gap=st.floats(1e-12, 1.0))
+def test_scalar_clamp_matches_vectorised(seed: int, gap: float) -> None:
+    rng = np.random.default_rng(seed)
+    q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    values = np.array([2.0, 0.1 + gap * rng.uniform(-1, 1), 0.1 + gap * rng.uniform(-1, 1)])
+    covar = q @ np.diag(values) @ q.T
+    entries = np.array([covar[0, 0], covar[1, 1], covar[2, 2], covar[0, 1], covar[0, 2],
+                        covar[1, 2]])
+    out = np.empty(6)
+    ok = clamp3(entries, 0.1, np.inf, out)
+    expected, fallback = clamp3_entries(entries[:, None].copy(), 0.1, None)
+    assert ok == (not fallback[0])
+    if ok:
+        np.testing.assert_allclose(out, expected[:, 0], rtol=0, atol=1e-15)
+
+
+def test_numba_session_follows_numpy_session() -> None:
+    """Fifteen chained updates of four sessions stay together (no drift from the kernel)."""
+    rng = np.random.default_rng(0)
+    basis = rng.random((20, 3)) + 0.1
+    target = rng.normal(size=(2, 3))
+    noise = rng.normal(size=(15, 4, 10, 2, 3))
+    config = UpdateConfig(covar_min=0.1, learning_rate=0.5)
+    runs = []
+    for kernel in ("numpy", "numba"):
+        mean, covar = np.zeros((4, 2, 3)), np.broadcast_to(0.1 * np.eye(3), (4, 2, 3, 3))
+        for u in range(15):
+            factor = np.linalg.cholesky(covar)
+            samples = mean[:, None] + np.einsum("smbc,skmc->skmb", factor, noise[u])
+            costs = np.repeat(np.sum((samples - target) ** 2, axis=(-1, -2))[..., None] / 20,
+                              20, axis=-1)
+            mean, covar, _ = update_with_kernel(kernel, mean, covar, samples, costs, basis,
+                                                config)
+        runs.append((mean, covar))
+    np.testing.assert_allclose(runs[1][0], runs[0][0], rtol=0, atol=1e-10)
+    np.testing.assert_allclose(runs[1][1], runs[0][1], rtol=0, atol=1e-10)
+
+
+@pytest.mark.parametrize(
+    "changes",
+    [{"weighting": "cem"}, {"projection": "identity"}, {"temporal": "activation"},
+     {"diagonal": True}, {"covar_min_relative": 0.1}],
+)
+def test_numba_rejects_what_it_does_not_implement(changes: dict[str, object]) -> None:
+    with pytest.raises(ValueError, match="kernel='numba'"):
+        check_kernel("numba", UpdateConfig(**changes))  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="kernel must be one of"):
+        check_kernel("cuda", UpdateConfig())
