@@ -1,0 +1,196 @@
+"""Benchmark: the reaching paper protocol and a single ``tell``, numpy vs numba vs the loop twin.
+
+    python benchmarks/bench_reaching.py [--config paper|literal] [--repeat 3] [--twin-updates 5]
+
+The protocol is Appendix B: S = 10 sessions × U = 300 updates of the 10-joint reaching arm,
+K = 10 rollouts per update plus the noise-free evaluation rollout, per-step boundcovar,
+vectorised over sessions.  It is driven here with the pure functions (sampling, rollout,
+update, exploration), so that the same loop runs with every kernel; the library's own runner
+(`pi2cma.runner.run_sessions`, numpy) is timed too.  The loop twin is far too slow for 300
+updates: its protocol time is the time of ``--twin-updates`` updates scaled to U (stated so).
+All ratios are measured in the same run.  Steady state = best of ``--repeat`` runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pi2cma.core.kernels import available_kernels, update_unchecked_with_kernel
+from pi2cma.core.paths import PathState
+from pi2cma.core.reference import reference_update
+from pi2cma.core.update import update_unchecked
+from pi2cma.experiments.config import load_config
+from pi2cma.runner import run_sessions
+
+
+def _twin_update(mean: np.ndarray, covar: np.ndarray, samples: np.ndarray, costs: np.ndarray,
+                 basis: np.ndarray, config: Any, paths: PathState | None) -> tuple[Any, ...]:
+    """The loop twin, session by session (it is unbatched)."""
+    means, covars, states = [], [], []
+    for s in range(mean.shape[0]):
+        state = None
+        if paths is not None:
+            state = PathState(paths.sigma[s], paths.path_sigma[s], paths.path_c[s],
+                              paths.generation)
+        result = reference_update(mean[s], covar[s], samples[s], costs[s], basis, config, state)
+        means.append(result.mean)
+        covars.append(result.covar)
+        states.append(result.paths)
+    new_paths = None
+    if states[0] is not None:
+        new_paths = PathState(np.stack([p.sigma for p in states]),
+                              np.stack([p.path_sigma for p in states]),
+                              np.stack([p.path_c for p in states]), states[0].generation)
+    return np.stack(means), np.stack(covars), new_paths
+
+
+def make_updater(kernel: str) -> Callable[..., tuple[Any, ...]]:
+    if kernel == "twin":
+        return _twin_update
+
+    def step(mean: np.ndarray, covar: np.ndarray, samples: np.ndarray, costs: np.ndarray,
+             basis: np.ndarray, config: Any, paths: PathState | None) -> tuple[Any, ...]:
+        new_mean, new_covar, info = update_unchecked_with_kernel(
+            kernel, mean, covar, samples, costs, basis, config, paths
+        )
+        return new_mean, new_covar, info.paths
+
+    return step
+
+
+def protocol(experiment: Any, kernel: str, n_updates: int) -> tuple[float, np.ndarray]:
+    """Run the protocol for ``n_updates``; (seconds, learning curve (S, U))."""
+    task = experiment.build_task()
+    schedule = experiment.build_schedule()
+    factory = experiment.optimizer_factory(task)
+    n_sessions = experiment.sessions
+    seeds = np.random.SeedSequence(experiment.seed).spawn(n_sessions)
+    template = factory(np.zeros((n_sessions, task.n_dims, task.n_params)), seeds)
+    config, n_samples, basis = template.config, template.n_samples, task.basis
+    generators = [np.random.default_rng(s) for s in seeds]
+    mean = np.zeros((n_sessions, task.n_dims, task.n_params))
+    covar = template.covar
+    paths = PathState.initial(mean.shape[:-1], mean.shape[-1]) if config.evolution_paths else None
+    update = make_updater(kernel)
+    curve = np.empty((n_sessions, n_updates))
+    start = time.perf_counter()
+    for u in range(n_updates):
+        goal = schedule(u)
+        curve[:, u] = task.rollout(mean[:, None], goal).costs.sum(axis=-1)[:, 0]
+        noise = np.stack([g.standard_normal((n_samples, *mean.shape[1:])) for g in generators])
+        samples = mean[:, None] + np.einsum("smbc,skmc->skmb", np.linalg.cholesky(covar), noise)
+        costs = task.rollout(samples, goal).costs
+        np.linalg.eigvalsh(covar)  # the exploration record of the runner
+        mean, covar, paths = update(mean, covar, samples, costs, basis, config, paths)
+    return time.perf_counter() - start, curve
+
+
+def single_tell(experiment: Any, kernel: str, repeat: int) -> float:
+    """Seconds per update on a state taken after 20 updates of one protocol run (best of)."""
+    task = experiment.build_task()
+    factory = experiment.optimizer_factory(task)
+    seeds = np.random.SeedSequence(experiment.seed).spawn(experiment.sessions)
+    opt = factory(np.zeros((experiment.sessions, task.n_dims, task.n_params)), seeds)
+    schedule = experiment.build_schedule()
+    for u in range(20):
+        samples = opt.ask()
+        opt.tell(samples, task.rollout(samples, schedule(u)).costs)
+    samples = opt.ask()
+    costs = task.rollout(samples, schedule(20)).costs
+    args = (opt.mean, opt.covar, samples, costs, task.basis, opt.config, opt.paths)
+    update = make_updater(kernel)
+    update(*args)
+    loops = 3 if kernel == "twin" else 100
+    best = np.inf
+    for _ in range(repeat):
+        start = time.perf_counter()
+        for _ in range(loops):
+            update(*args)
+        best = min(best, (time.perf_counter() - start) / loops)
+    if kernel != "twin":
+        reference = update_unchecked(*args)
+        result = update(*args)
+        error = max(float(np.abs(result[0] - reference[0]).max()),
+                    float(np.abs(result[1] - reference[1]).max()) / np.abs(reference[1]).max())
+        print(f"  {kernel:>5}: single-tell agreement with numpy: {error:.1e}")
+    return float(best)
+
+
+def _numba_first_call(experiment: Any) -> tuple[float, bool]:
+    """Seconds of the first numba call in this process, and whether a disk cache existed."""
+    spec = importlib.util.find_spec("pi2cma.core._numba_kernels")
+    assert spec is not None and spec.origin is not None
+    cache_dir = Path(spec.origin).parent / "__pycache__"
+    cached = any(cache_dir.glob("_numba_kernels*.nbi"))
+    start = time.perf_counter()
+    protocol(experiment.with_overrides(sessions=1), "numba", 1)
+    return time.perf_counter() - start, cached
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--config", default="paper", help="reaching configuration (paper, literal)")
+    parser.add_argument("--repeat", type=int, default=3, help="runs per timing (best is kept)")
+    parser.add_argument("--twin-updates", type=int, default=5,
+                        help="updates of the loop twin, scaled to the full protocol")
+    args = parser.parse_args(argv)
+    experiment = load_config(args.config, "reaching")
+    n_updates = experiment.updates
+    kernels = ["numpy", *(["numba"] if "numba" in available_kernels() else [])]
+    print(f"reaching protocol '{args.config}': {experiment.sessions} sessions x {n_updates} "
+          f"updates, K = {experiment.optimizer['n_samples']}, rollouts included")
+
+    if "numba" in kernels:
+        seconds, cached = _numba_first_call(experiment)
+        print(f"numba first call (import + {'cache load' if cached else 'compilation'}): "
+              f"{seconds:.2f} s")
+
+    times: dict[str, float] = {}
+    curves: dict[str, np.ndarray] = {}
+    for kernel in kernels:
+        best = np.inf
+        for _ in range(args.repeat):
+            seconds, curves[kernel] = protocol(experiment, kernel, n_updates)
+            best = min(best, seconds)
+        times[kernel] = best
+    twin_seconds, twin_curve = protocol(experiment, "twin", args.twin_updates)
+    times["twin"] = twin_seconds * n_updates / args.twin_updates
+    start = time.perf_counter()
+    run_sessions(experiment.build_task(), experiment.optimizer_factory(experiment.build_task()),
+                 experiment.build_schedule(), experiment.sessions, n_updates, experiment.seed)
+    runner_seconds = time.perf_counter() - start
+
+    print(f"\nfull protocol (steady state, best of {args.repeat}):")
+    for kernel in kernels:
+        print(f"  {kernel:>5}: {times[kernel]:7.3f} s   (loop twin / {kernel} = "
+              f"{times['twin'] / times[kernel]:6.0f}x)")
+    print(f"   twin: {times['twin']:7.1f} s   (measured {twin_seconds:.2f} s for "
+          f"{args.twin_updates} updates, scaled to {n_updates})")
+    print(f"  runner (pi2cma.runner.run_sessions, numpy, one run): {runner_seconds:.3f} s")
+    if "numba" in times:
+        print(f"  numpy / numba = {times['numpy'] / times['numba']:.2f}x")
+        drift = np.abs(curves["numba"] - curves["numpy"]).max() / np.abs(curves["numpy"]).max()
+        print(f"  learning curves numba vs numpy: max relative difference {drift:.1e} "
+              "over 300 chained updates")
+    early = np.abs(twin_curve - curves["numpy"][:, : args.twin_updates]).max()
+    print(f"  learning curve twin vs numpy, first {args.twin_updates} updates: max |diff| "
+          f"{early:.1e}")
+
+    print(f"\nsingle tell (S = 10 sessions, state after 20 updates, best of {args.repeat}):")
+    tell = {kernel: single_tell(experiment, kernel, args.repeat) for kernel in [*kernels, "twin"]}
+    for kernel, seconds in tell.items():
+        print(f"  {kernel:>5}: {seconds * 1e3:9.3f} ms   (loop twin / {kernel} = "
+              f"{tell['twin'] / seconds:6.0f}x)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
