@@ -71,8 +71,9 @@ def evals_ours(name: str, n: int, seed: int, active: bool, max_evals: int) -> fl
         if costs.min() < TARGET:
             return float(evals)
         opt.tell(samples, costs)
-        if float(opt.sigma[0]) * np.sqrt(float(opt.c_matrix[0].diagonal().max())) < 1e-13:
-            return np.inf  # converged elsewhere (local optimum)
+        flat = costs.max() - costs.min() <= 1e-12 * abs(costs.min())
+        if flat or float(opt.condition[0]) > 1e14:
+            return np.inf  # converged elsewhere (local optimum): pycma's tolfun/tolconditioncov
     return np.inf
 
 
@@ -89,9 +90,9 @@ def evals_pycma(name: str, n: int, seed: int, active: bool, max_evals: int) -> f
         "verbose": -9,
         "verb_log": 0,
         "verb_disp": 0,
-        "tolfun": 0,
+        "tolfun": 1e-12,
         "tolfunhist": 0,
-        "tolx": 1e-13,
+        "tolx": 0,
         "tolstagnation": 10**9,
         "tolflatfitness": 10**9,
         "maxfevals": max_evals,

@@ -45,6 +45,9 @@ from .optimizer import RngLike, make_generators
 from .paths import PathConstants
 from .update import UpdateInfo
 
+#: Smallest eigenvalue of C used for sampling and whitening, relative to the largest.
+CONDITION_FLOOR = 1e-14
+
 
 def default_population_size(n: int) -> int:
     """λ = 4 + ⌊3 ln n⌋ (eq (48))."""
@@ -53,9 +56,7 @@ def default_population_size(n: int) -> int:
     return 4 + int(np.floor(3.0 * np.log(n)))
 
 
-def cmaes_weights(
-    n_samples: int, n: int, active: bool
-) -> tuple[FloatArray, float, PathConstants]:
+def cmaes_weights(n_samples: int, n: int, active: bool) -> tuple[FloatArray, float, PathConstants]:
     """Recombination weights w_1..w_λ of the ranked samples, μ_eff and the constants.
 
     Parameters
@@ -268,9 +269,7 @@ class CMAES:
         if not self._joint:
             return covar
         n_dims, n_params = self._mean.shape[-2:]
-        full = covar[..., 0, :, :].reshape(
-            (*self._batch_shape, n_dims, n_params, n_dims, n_params)
-        )
+        full = covar[..., 0, :, :].reshape((*self._batch_shape, n_dims, n_params, n_dims, n_params))
         # out[..., m, b, c] = full[..., m, b, m, c]
         return np.array(np.moveaxis(np.diagonal(full, axis1=-4, axis2=-2), -1, -3))
 
@@ -298,6 +297,12 @@ class CMAES:
     def path_c(self) -> FloatArray:
         """Evolution path p_c, (..., D, n)."""
         return self._path_c.copy()
+
+    @property
+    def condition(self) -> FloatArray:
+        """Condition number of C (largest / smallest eigenvalue), (..., D); e.g. stop at 1e14."""
+        eigenvalues = np.linalg.eigvalsh(self._c)
+        return np.asarray(eigenvalues[..., -1] / eigenvalues[..., 0], dtype=np.float64)
 
     @property
     def weights(self) -> FloatArray:
@@ -354,7 +359,18 @@ class CMAES:
         """B and D (standard deviations) of C = B D² Bᵀ, cached until the next tell."""
         if self._eigen is None:
             eigenvalues, eigenvectors = np.linalg.eigh(self._c)
-            self._eigen = (eigenvectors, np.sqrt(np.maximum(eigenvalues, 0.0)))
+            # Rounding can make C (numerically) singular or indefinite once its condition
+            # number nears 1/eps (e.g. a run stuck at a local optimum whose costs differ only
+            # by rounding; pycma would stop at condition 1e14).  Then C is repaired to
+            # B max(D², 1e-14 D²_max) Bᵀ so that C, B, D stay consistent and C^{-1/2} finite.
+            # Inactive for any C with condition number < 1e14 (exactly eq (47)).
+            floor = CONDITION_FLOOR * eigenvalues[..., -1:]
+            if np.any(eigenvalues < floor):
+                eigenvalues = np.maximum(eigenvalues, floor)
+                self._c = symmetrize(
+                    (eigenvectors * eigenvalues[..., None, :]) @ np.swapaxes(eigenvectors, -1, -2)
+                )
+            self._eigen = (eigenvectors, np.sqrt(eigenvalues))
         return self._eigen
 
     # ------------------------------------------------------------------ ask / tell
@@ -431,9 +447,9 @@ class CMAES:
             norm_sigma / np.sqrt(1.0 - (1.0 - c_sigma) ** (2 * generation))
             < (1.4 + 2.0 / (n + 1.0)) * chi_n
         ).astype(float)
-        path_c = (1.0 - c_c) * self._path_c + (
-            h_sigma * np.sqrt(c_c * (2.0 - c_c) * mu_eff)
-        )[..., None] * y_w  # eq (45)
+        path_c = (1.0 - c_c) * self._path_c + (h_sigma * np.sqrt(c_c * (2.0 - c_c) * mu_eff))[
+            ..., None
+        ] * y_w  # eq (45)
         # eq (46): w°_i = w_i · n / ‖C^{-1/2} y_i‖² for the negative weights
         w_circ = np.broadcast_to(w_sample[..., None], (*w_sample.shape, self._n_dists))
         if self._active:
@@ -533,6 +549,5 @@ def _check_bounds(covar_min: float | None, covar_max: float | None) -> None:
         require_positive("covar_max", float(covar_max))
     if covar_min is not None and covar_max is not None and covar_min > covar_max:
         raise ValueError(
-            f"covar_min must be <= covar_max, got covar_min={covar_min!r} > "
-            f"covar_max={covar_max!r}"
+            f"covar_min must be <= covar_max, got covar_min={covar_min!r} > covar_max={covar_max!r}"
         )
