@@ -68,9 +68,18 @@ def make_evaluator(
     )
 
 
+def __getattr__(name: str) -> Any:
+    if name == "DaskEvaluator":  # imports dask.distributed only when asked for
+        from .dask_backend import DaskEvaluator
+
+        return DaskEvaluator
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
 __all__ = [
     "DEFAULT_EVALUATOR",
     "EXECUTORS",
+    "DaskEvaluator",
     "Evaluator",
     "ExecutorEvaluator",
     "ExecutorKind",
