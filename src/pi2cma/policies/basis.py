@@ -10,6 +10,7 @@ end of the movement, t = N dt.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -60,12 +61,12 @@ class BasisPolicy:
         """c_b, (B,) in s."""
         return np.linspace(0.0, self.duration, self.n_basis)
 
-    @property
+    @cached_property
     def basis(self) -> FloatArray:
-        """g_t for every time step, (N, B)."""
+        """g_t for every time step, (N, B) (computed once; do not modify in place)."""
         return normalized_gaussian_basis(self.times, self.centers, self.width)
 
-    @property
+    @cached_property
     def final_position_gain(self) -> FloatArray:
         """v (B,) with q_N = θ · v from rest: v = dt² Σ_i (N − i) g_i (semi-implicit Euler)."""
         steps_left = np.arange(self.n_steps, 0, -1, dtype=np.float64)

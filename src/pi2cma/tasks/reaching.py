@@ -16,6 +16,7 @@ Costs, per rollout, one entry per time step i = 0..N−1:
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any, Literal
 
 import numpy as np
@@ -98,11 +99,17 @@ class ReachingArm:
     def basis(self) -> FloatArray:
         return self.policy.basis
 
-    @property
+    @cached_property
     def lengths(self) -> FloatArray:
         return link_lengths(self.n_joints, self.link_ratio)
 
-    @property
+    @cached_property
+    def _basis_outer(self) -> FloatArray:
+        """g_i g_iᵀ flattened, (B², N): r_i = 10⁻⁵ g_iᵀ (Σ_m w_m θ_m θ_mᵀ) g_i."""
+        basis = self.basis
+        return (basis[:, :, None] * basis[:, None, :]).reshape(basis.shape[0], -1).T.copy()
+
+    @cached_property
     def joint_weights(self) -> FloatArray:
         """(M + 1 − m) / Σ (M + 1 − m) of eq 4, (M,)."""
         weights = np.arange(self.n_joints, 0, -1, dtype=np.float64)
@@ -149,10 +156,11 @@ class ReachingArm:
         goal = self._check_goal(context)
         if goal.ndim > 1:
             goal = goal[..., None, :]  # one goal per session, shared by its K rollouts
-        accelerations = params @ self.basis.T  # (..., K, M, N)
-        immediate = self.acceleration_weight * np.einsum(
-            "...mn,m->...n", accelerations**2, self.joint_weights
-        )
+        # eq 4 as a quadratic form: Σ_m w_m (g_iᵀ θ_m)² = g_iᵀ (Σ_m w_m θ_m θ_mᵀ) g_i
+        weighted = params * self.joint_weights[:, None]
+        moments = np.swapaxes(weighted, -1, -2) @ params  # (..., K, B, B)
+        flat = moments.reshape(*moments.shape[:-2], -1)
+        immediate = self.acceleration_weight * (flat @ self._basis_outer)  # (..., K, N)
         final_angles = params @ self.policy.final_position_gain  # (..., K, M)
         immediate[..., -1] += self.terminal_cost(final_angles, goal)
         return RolloutResult(costs=immediate)
