@@ -121,7 +121,7 @@ def test_thread_executor_with_any_chunking_is_bit_identical(
 def test_process_pool_is_bit_identical(
     inline_history: dict[str, np.ndarray], pool: ProcessPoolEvaluator
 ) -> None:
-    result = history(SlowReaching(), evaluator=pool)
+    result = history(SlowReaching(delay=0.005), evaluator=pool)
     assert_same(inline_history, result)
     assert len(np.unique(result["pid"])) == 2  # both workers did rollouts
     assert os.getpid() not in result["pid"]
@@ -132,7 +132,7 @@ def test_dask_local_cluster_is_bit_identical(
 ) -> None:
     evaluator = make_evaluator(dask_client)
     assert evaluator.kind == "dask"
-    result = history(SlowReaching(), evaluator=evaluator)
+    result = history(SlowReaching(delay=0.005), evaluator=evaluator)
     assert_same(inline_history, result)
     assert len(np.unique(result["pid"])) == 2
     one_worker_chunks = history(evaluator=make_evaluator(dask_client, chunk_size=10_000))

@@ -10,6 +10,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from ._nonfinite import NONFINITE, NonFinite, replace_nonfinite
 from ._validation import (
     FloatArray,
     as_float_array,
@@ -18,9 +19,9 @@ from ._validation import (
 )
 from .config import Bound, CovarCenter, CovarUpdate, Projection, Temporal, UpdateConfig, Weighting
 from .covariance import exploration_magnitude
+from .kernels import Kernel, check_kernel, update_unchecked_with_kernel
 from .paths import PathState
-from ._nonfinite import NONFINITE, NonFinite, replace_nonfinite
-from .update import UpdateInfo, update_unchecked, validate_update_inputs
+from .update import UpdateInfo, validate_update_inputs
 
 RngLike = int | np.random.Generator | np.random.SeedSequence | None
 
@@ -111,6 +112,10 @@ class Optimizer:
         ``"worst"`` replace each by the worst finite cost of its update and time step (over
         the K rollouts) and warn (``RuntimeWarning``); all K non-finite at a step still raises.
         The pure :func:`~pi2cma.core.update.update` always raises.
+    kernel
+        Compute kernel of :meth:`tell`: ``"numpy"`` (default, the reference) or ``"numba"``
+        (the fused compiled update of :mod:`pi2cma.core.kernels`, same results to ≤ 1e-12;
+        needs the ``numba`` extra and a configuration it supports, else ``ValueError``).
 
     The remaining keywords are the fields of :class:`~pi2cma.core.config.UpdateConfig`.
     """
@@ -141,6 +146,7 @@ class Optimizer:
         covar_center: CovarCenter = "old",
         rng: RngLike | Sequence[RngLike] = None,
         nonfinite: NonFinite = "raise",
+        kernel: Kernel = "numpy",
     ) -> None:
         self._config = UpdateConfig(
             weighting=weighting,
@@ -198,6 +204,8 @@ class Optimizer:
         if nonfinite not in NONFINITE:
             raise ValueError(f"nonfinite must be 'raise' or 'worst', got {nonfinite!r}")
         self._nonfinite: NonFinite = nonfinite
+        check_kernel(kernel, self._config)
+        self._kernel: Kernel = kernel
 
     # ------------------------------------------------------------------ read-only state
     @property
@@ -230,6 +238,11 @@ class Optimizer:
     @property
     def first_is_mean(self) -> bool:
         return self._first_is_mean
+
+    @property
+    def kernel(self) -> Kernel:
+        """The compute kernel of :meth:`tell` (``"numpy"`` or ``"numba"``)."""
+        return self._kernel
 
     @property
     def n_updates(self) -> int:
@@ -286,7 +299,8 @@ class Optimizer:
                 f"samples must hold K = n_samples = {self._n_samples} samples, "
                 f"got {samples_a.shape[-3]}"
             )
-        self._mean, self._covar, info = update_unchecked(
+        self._mean, self._covar, info = update_unchecked_with_kernel(
+            self._kernel,
             self._mean, self._covar, samples_a, costs_a, self._basis, self._config, self._paths
         )
         self._paths = info.paths
@@ -318,6 +332,7 @@ class Optimizer:
             "paths": paths,
             "n_updates": self._n_updates,
             "nonfinite": self._nonfinite,
+            "kernel": self._kernel,
         }
 
     @classmethod
@@ -351,6 +366,8 @@ class Optimizer:
             opt._n_updates = int(state["n_updates"])
             opt._last_info = None
             opt._nonfinite = state.get("nonfinite", "raise")
+            opt._kernel = state.get("kernel", "numpy")
+            check_kernel(opt._kernel, config)
         except (KeyError, TypeError, AttributeError) as error:
             raise ValueError(f"state is not a complete optimizer state: {error!r}") from error
         return opt
