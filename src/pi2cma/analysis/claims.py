@@ -141,14 +141,18 @@ def reaching_claims(
     )
     n_first = min(100, n_updates)
     peaks = [int(np.argmax(per_joint[:n_first, m])) for m in range(min(3, n_dims))]
-    ordered = all(a < b for a, b in itertools.pairwise(peaks))
+    paper_peaks = (18, 26, 34)
+    ordered = all(a < b for a, b in itertools.pairwise(peaks)) and all(
+        abs(peak - expected) <= 8 for peak, expected in zip(peaks, paper_peaks, strict=False)
+    )
     claims.append(
         Claim(
             "proximodistal_order",
             "λ1, λ2, λ3 peak at updates 18, 26, 34: joints are freed proximal to distal (5)",
-            [18, 26, 34],
+            list(paper_peaks),
             peaks,
-            "peak updates of the session-mean λ1 < λ2 < λ3 within the first 100 updates",
+            "peak updates of the session-mean λ1 < λ2 < λ3 (first 100 updates), each within ±8"
+            " updates of the paper's",
             ordered if n_updates >= 100 else None,
         )
     )
