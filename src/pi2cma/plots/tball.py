@@ -59,21 +59,23 @@ def draw_figure3(history: dict[str, np.ndarray], task: Any, session: int = 0) ->
                 label=f"μ ± σ ({n_sessions} sessions)",
             )
             ax.plot(updates, mu, color=COLORS["main"], label="μ")
-            ax.axvline(20.5, color=COLORS["event"], ls=":", lw=0.8)
+            if n_updates > 20:
+                ax.axvline(20.5, color=COLORS["event"], ls=":", lw=0.8)
             ax.set_xlabel("update")
             ax.set_ylabel(label)
-            ax.set_xlim(1, n_updates)
+            ax.set_xlim(1, max(n_updates, 2))
             if log:
                 ax.set_yscale("log")
         ax_cost.set_ylim(bottom=0)
-        ax_cost.text(
-            20.8,
-            ax_cost.get_ylim()[1] * 0.92,
-            "ball 5 cm lower →",
-            fontsize=6.5,
-            color=COLORS["event"],
-            va="top",
-        )
+        if n_updates > 20:
+            ax_cost.text(
+                20.8,
+                ax_cost.get_ylim()[1] * 0.92,
+                "ball 5 cm lower →",
+                fontsize=6.5,
+                color=COLORS["event"],
+                va="top",
+            )
         ax_explore.legend(loc="lower left")
 
         # top: ball trajectories of the mean policy, side view (y, z)
