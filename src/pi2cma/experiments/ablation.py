@@ -1,0 +1,307 @@
+"""``pi2cma reproduce ablation``: which unstated choices the reaching results depend on.
+
+The paper leaves several choices open (ALGORITHM.md §12).  This runs the reaching protocol of
+Sections 4.2 and 5 (Appendix B, the paper's goal schedule, 300 updates by default) for one
+variant per choice — each changes **one** value of the ``paper`` configuration — plus the
+``literal`` configuration (Algorithm 1 read literally: the paper configuration without
+evolution paths) and a few combinations on top of it, and checks every claim of
+:func:`pi2cma.analysis.claims.reaching_claims` on each.  The full factorial (2 × 4 × 2 × 3 ×
+2 × 2 = 192 runs) is not run; :data:`VARIANTS` lists what is.
+
+The result is one table: rows = the claims with the paper's values, columns = the variants,
+cells = the measured number and ✓ (holds) / ✗ (does not) / n/a (the run is too short to
+measure it).  The sensitivity claim of Section 5.1 is left out: it does not involve the
+optimizer.  Every variant runs the same sessions (the same seeds).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..analysis.claims import Claim, reaching_claims
+from ..runner import run_sessions
+from ..tasks.reaching import ReachingArm
+from .config import ExperimentConfig, load_config, parse_config
+from .toml_io import ConfigError
+
+__all__ = [
+    "VARIANTS",
+    "AblationResult",
+    "Variant",
+    "ablation_table",
+    "format_value",
+    "run_ablation",
+    "variant_config",
+    "write_ablation",
+]
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One column of the ablation table.
+
+    Attributes
+    ----------
+    name
+        Column label.
+    description
+        What differs from the ``paper`` configuration.
+    base
+        The shipped reaching configuration it starts from (``paper`` or ``literal``).
+    optimizer, task
+        Overrides of the ``[optimizer]`` and ``[task]`` tables.
+    """
+
+    name: str
+    description: str
+    base: str = "paper"
+    optimizer: dict[str, Any] = field(default_factory=dict)
+    task: dict[str, Any] = field(default_factory=dict)
+
+
+#: The variants run, in table order.
+VARIANTS: tuple[Variant, ...] = (
+    Variant("paper", "the `paper` configuration (evolution paths on, first sample drawn, "
+            "η = 1, projection with Σ, per-step bounding, comfort max q)"),
+    Variant("literal", "the `literal` configuration: paper without evolution paths "
+            "(Algorithm 1 read literally)", base="literal"),
+    Variant("first=mean", "paper, sample 0 is the mean", optimizer={"first_is_mean": True}),
+    Variant("η=0.5", "paper, covariance low-pass learning_rate 0.5",
+            optimizer={"learning_rate": 0.5}),
+    Variant("η=0.3", "paper, learning_rate 0.3", optimizer={"learning_rate": 0.3}),
+    Variant("η=0.2", "paper, learning_rate 0.2", optimizer={"learning_rate": 0.2}),
+    Variant("proj=identity", "paper, projection metric identity (g gᵀ / gᵀg)",
+            optimizer={"projection": "identity"}),
+    Variant("proj=none", "paper, no projection (M = I)", optimizer={"projection": "none"}),
+    Variant("bound after avg", "paper, boundcovar once after temporal averaging",
+            optimizer={"bound": "after_averaging"}),
+    Variant("max |q|", "paper, comfort term max |q| (the author's later code)",
+            task={"comfort": "max_abs"}),
+    Variant("literal, first=mean", "no paths, sample 0 is the mean", base="literal",
+            optimizer={"first_is_mean": True}),
+    Variant("literal, η=0.3", "no paths, learning_rate 0.3", base="literal",
+            optimizer={"learning_rate": 0.3}),
+    Variant("literal, η=0.2", "no paths, learning_rate 0.2", base="literal",
+            optimizer={"learning_rate": 0.2}),
+    Variant("literal, first=mean, η=0.3", "no paths, sample 0 is the mean, learning_rate 0.3",
+            base="literal", optimizer={"first_is_mean": True, "learning_rate": 0.3}),
+    Variant("literal, max |q|", "no paths, comfort max |q|", base="literal",
+            task={"comfort": "max_abs"}),
+    Variant("first=mean, max |q|", "paper, sample 0 is the mean, comfort max |q|",
+            optimizer={"first_is_mean": True}, task={"comfort": "max_abs"}),
+)
+
+
+def variant_config(
+    variant: Variant, sessions: int = 10, updates: int = 300, seed: int = 0
+) -> ExperimentConfig:
+    """The validated configuration of ``variant`` with the given budget."""
+    document = load_config(variant.base, "reaching").to_dict()
+    document["experiment"].update({"sessions": sessions, "updates": updates, "seed": seed})
+    document["optimizer"].update(variant.optimizer)
+    document["task"].update(variant.task)
+    return parse_config(document)
+
+
+@dataclass
+class VariantResult:
+    """The claims measured on one variant, and the wall time of its S sessions (s)."""
+
+    variant: Variant
+    config: ExperimentConfig
+    claims: list[Claim]
+    wall_time: float
+
+    @property
+    def passed(self) -> int:
+        return sum(c.passed is True for c in self.claims)
+
+    @property
+    def measured(self) -> int:
+        return sum(c.passed is not None for c in self.claims)
+
+
+@dataclass
+class AblationResult:
+    """Every variant's claims (same sessions, seed and budget)."""
+
+    sessions: int
+    updates: int
+    seed: int
+    results: list[VariantResult] = field(default_factory=list)
+
+
+def run_ablation(
+    sessions: int = 10,
+    updates: int = 300,
+    seed: int = 0,
+    variants: Sequence[Variant] = VARIANTS,
+    progress: bool = False,
+) -> AblationResult:
+    """Run the reaching protocol for every variant; nothing is written (:func:`write_ablation`).
+
+    Raises ``ConfigError`` for ``sessions`` or ``updates`` < 1 or ``seed`` < 0.
+    """
+    for flag, value, minimum in (
+        ("--sessions", sessions, 1),
+        ("--updates", updates, 1),
+        ("--seed", seed, 0),
+    ):
+        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+            raise ConfigError(f"{flag} must be an integer >= {minimum}, got {value!r}")
+    result = AblationResult(sessions, updates, seed)
+    for variant in variants:
+        config = variant_config(variant, sessions, updates, seed)
+        task = config.build_task()
+        if not isinstance(task, ReachingArm):  # pragma: no cover - the shipped configs
+            raise TypeError(f"variant {variant.name!r} does not build a ReachingArm")
+        start = time.perf_counter()
+        history = run_sessions(
+            task,
+            config.optimizer_factory(task),
+            config.build_schedule(),
+            sessions,
+            updates,
+            seed=seed,
+            progress=progress,
+            description=f"ablation {variant.name}",
+        )
+        elapsed = time.perf_counter() - start
+        covar_min = config.optimizer.get("covar_min") or float(config.optimizer["covar"])
+        claims = reaching_claims(history, task, float(covar_min))
+        result.results.append(VariantResult(variant, config, claims, elapsed))
+    return result
+
+
+# ---------------------------------------------------------------------------- formatting
+def format_value(value: Any) -> str:
+    """A compact text for a claim's paper or measured value.
+
+    Numbers get 3 significant digits, lists are joined with "/", dicts give their scalar
+    values joined with ", " (nested lists, e.g. per-session numbers, are left out), None is
+    "never".
+    """
+    if value is None:
+        return "never"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        return f"{float(value):.3g}"
+    if isinstance(value, (list, tuple)):
+        return "/".join(format_value(v) for v in value)
+    if isinstance(value, dict):
+        parts = [format_value(v) for v in value.values() if not isinstance(v, (list, tuple))]
+        return ", ".join(parts)
+    return str(value)
+
+
+MARKS = {True: "✓", False: "✗"}
+
+
+def _md(text: str) -> str:
+    """``text`` safe inside a Markdown table cell (``|`` escaped)."""
+    return text.replace("|", "\\|")
+
+
+def _cell(claim: Claim) -> str:
+    if claim.passed is None:
+        return "n/a"
+    return _md(f"{format_value(claim.measured)} {MARKS[claim.passed]}")
+
+
+def ablation_table(result: AblationResult) -> str:
+    """The Markdown table (caption, table, variants and criteria as lists below)."""
+    if not result.results:
+        raise ValueError("the ablation result holds no variant")
+    first = result.results[0].claims
+    names = [_md(r.variant.name) for r in result.results]
+    lines = [
+        f"Reaching (Sections 4.2 and 5), paper schedule, {result.sessions} sessions × "
+        f"{result.updates} updates, seed {result.seed}; ✓ holds, ✗ does not, n/a the run is "
+        "too short to measure it.",
+        "",
+        "| claim | paper says | " + " | ".join(names) + " |",
+        "|---|---|" + "---|" * len(names),
+    ]
+    for index, claim in enumerate(first):
+        cells = [_cell(r.claims[index]) for r in result.results]
+        paper = _md(format_value(claim.paper))
+        lines.append(f"| {claim.name} | {paper} | " + " | ".join(cells) + " |")
+    totals = [f"{r.passed}/{r.measured}" for r in result.results]
+    lines.append("| **claims that hold** | | " + " | ".join(totals) + " |")
+    times = [f"{r.wall_time:.1f}" for r in result.results]
+    lines.append("| wall time (s) | | " + " | ".join(times) + " |")
+    lines += ["", "Variants:", ""]
+    lines += [f"- **{_md(r.variant.name)}**: {r.variant.description}" for r in result.results]
+    lines += ["", "Claims (criterion):", ""]
+    lines += [f"- **{c.name}**: {c.statement} — *{c.criterion}*" for c in first]
+    return "\n".join(lines) + "\n"
+
+
+def write_ablation(result: AblationResult, out: str | Path) -> Path:
+    """Write ``OUT/ablation/``: ``table.md``, ``table.csv`` and ``summary.json``.
+
+    ``table.csv`` has the columns ``claim``, ``paper``, ``criterion`` and, per variant V,
+    ``V`` (the measured value, empty if not measured) and ``V passed`` (true/false/n/a).
+    """
+    out_dir = Path(out) / "ablation"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "table.md").write_text(ablation_table(result), encoding="utf-8")
+    first = result.results[0].claims
+    header = ["claim", "paper", "criterion"]
+    for r in result.results:
+        header += [r.variant.name, f"{r.variant.name} passed"]
+    with open(out_dir / "table.csv", "w", newline="", encoding="utf-8") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(header)
+        for index, claim in enumerate(first):
+            row = [claim.name, format_value(claim.paper), claim.criterion]
+            for r in result.results:
+                measured = r.claims[index]
+                if measured.passed is None:
+                    row += ["", "n/a"]
+                else:
+                    row += [format_value(measured.measured), str(measured.passed).lower()]
+            writer.writerow(row)
+    summary = {
+        "experiment": "ablation",
+        "sessions": result.sessions,
+        "updates": result.updates,
+        "seed": result.seed,
+        "variants": [
+            {
+                "name": r.variant.name,
+                "description": r.variant.description,
+                "base": r.variant.base,
+                "overrides": {"optimizer": r.variant.optimizer, "task": r.variant.task},
+                "optimizer": r.config.optimizer,
+                "task": r.config.task,
+                "wall_time_s": r.wall_time,
+                "passed": r.passed,
+                "measured": r.measured,
+                "claims": [c.to_dict() for c in r.claims],
+            }
+            for r in result.results
+        ],
+    }
+    text = json.dumps(summary, indent=2, default=_json_default)
+    (out_dir / "summary.json").write_text(text + "\n", encoding="utf-8")
+    return out_dir
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"cannot write {type(value).__name__} to JSON")
