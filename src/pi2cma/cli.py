@@ -91,6 +91,27 @@ def build_parser() -> argparse.ArgumentParser:
     tball.add_argument("--config", default="paper", help="'paper' (default) or a TOML file")
     sensitivity = experiments.add_parser("sensitivity", help="Section 5.1, Figure 8")
     sensitivity.add_argument("--out", type=Path, default=Path("results"), help="output folder")
+    ablation = experiments.add_parser("ablation", help="reaching claims under every open choice")
+    ablation.add_argument("--sessions", type=int, default=10, help="sessions (default 10)")
+    ablation.add_argument("--updates", type=int, default=300, help="updates (default 300)")
+    ablation.add_argument("--seed", type=int, default=0, help="root seed (default 0)")
+    ablation.add_argument("--out", type=Path, default=Path("results"), help="output folder")
+    ablation.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    compare = commands.add_parser("compare", help="several algorithms on one task, same seeds")
+    compare.add_argument("--task", required=True, help="reaching, viapoint or tball")
+    compare.add_argument(
+        "--algorithms",
+        default="pi2,pi2-decay,pi2cma,pi2cma-paths,pibb,cem,cmaes",
+        help="comma-separated; default: all of pi2,pi2-decay,pi2cma,pi2cma-paths,pibb,cem,cmaes",
+    )
+    compare.add_argument("--sessions", type=int, default=None, help="sessions (task default)")
+    compare.add_argument("--updates", type=int, default=None, help="updates (task default)")
+    compare.add_argument("--seed", type=int, default=0, help="root seed (default 0)")
+    compare.add_argument("--threshold", type=float, default=None, help="cost threshold")
+    compare.add_argument("--out", type=Path, default=Path("results"), help="output folder")
+    compare.add_argument("--quiet", action="store_true", help="no progress bar")
+    compare.add_argument("--no-figures", action="store_true", help="skip the figures")
 
     run = commands.add_parser("run", help="run any experiment from a TOML configuration")
     run.add_argument("--config", type=Path, default=None, help="experiment TOML file")
@@ -172,6 +193,37 @@ def _reproduce_sensitivity(args: argparse.Namespace) -> int:
     return 0
 
 
+def _reproduce_ablation(args: argparse.Namespace) -> int:
+    from .experiments.ablation import run_ablation, write_ablation
+
+    result = run_ablation(args.sessions, args.updates, args.seed, progress=not args.quiet)
+    out_dir = write_ablation(result, args.out)
+    print(f"results written to {out_dir}")
+    for variant in result.results:
+        print(f"  {variant.variant.name}: {variant.passed}/{variant.measured} claims hold")
+    return 0
+
+
+def _compare(args: argparse.Namespace) -> int:
+    from .experiments.compare import parse_algorithms, run_compare, task_setup, write_compare
+
+    task_setup(args.task)
+    algorithms = parse_algorithms(args.algorithms)
+    result = run_compare(
+        args.task,
+        algorithms,
+        sessions=args.sessions,
+        updates=args.updates,
+        seed=args.seed,
+        threshold=args.threshold,
+        progress=not args.quiet,
+    )
+    out_dir = write_compare(result, args.out, figures=not args.no_figures)
+    print(f"results written to {out_dir}")
+    print((out_dir / "table.md").read_text(encoding="utf-8"), end="")
+    return 0
+
+
 def _run(args: argparse.Namespace) -> int:
     from .experiments.dispatch import run_experiment
 
@@ -211,6 +263,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _reproduce_tball(args)
         if args.command == "reproduce" and args.experiment == "sensitivity":
             return _reproduce_sensitivity(args)
+        if args.command == "reproduce" and args.experiment == "ablation":
+            return _reproduce_ablation(args)
+        if args.command == "compare":
+            return _compare(args)
         if args.command == "run":
             return _run(args)
         if args.command == "plot":
