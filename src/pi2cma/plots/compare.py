@@ -2,9 +2,9 @@
 
 ``learning_curves``: cost of the noise-free mean (μ ± σ over sessions) against the number of
 rollouts used for learning, log y.  ``exploration``: Λ = Σ_m λ_m (μ ± σ) against rollouts,
-log y.  On a log axis the lower edge μ − σ of a band may be ≤ 0; it is clipped to a tenth of
-the smallest positive value drawn, and a curve with non-positive values switches the axis to
-``symlog``.  matplotlib is imported inside the functions (through :mod:`.style`).
+log y.  On a log axis the lower edge μ − σ of a band may be ≤ 0 (σ > μ when a few sessions
+lag far behind); it is clipped at μ / 10 so that the axis stays readable, and curves with
+non-positive values switch the axis to ``symlog``.  matplotlib is imported inside the functions (through :mod:`.style`).
 """
 
 from __future__ import annotations
@@ -41,10 +41,7 @@ def _band(ax: Axes, x: FloatArray, values: FloatArray, color: str, label: str) -
     mean = values.mean(axis=0)
     std = values.std(axis=0)
     ax.plot(x, mean, color=color, label=label)
-    low = mean - std
-    positive = values[values > 0]
-    if positive.size:
-        low = np.maximum(low, 0.1 * positive.min())
+    low = np.where(mean > 0, np.maximum(mean - std, 0.1 * mean), mean - std)
     ax.fill_between(x, low, mean + std, color=color, alpha=0.15, linewidth=0)
 
 
@@ -52,7 +49,7 @@ def draw_curves(
     x: FloatArray, curves: Mapping[str, FloatArray], ylabel: str, title: str
 ) -> Figure:
     """One axis of μ ± σ bands: ``x`` (U,) rollouts, ``curves`` name → (S, U)."""
-    figure = new_figure(COLUMN_WIDTH * 1.35, 2.6)
+    figure = new_figure(COLUMN_WIDTH * 1.6, 2.6)
     ax = figure.add_subplot()
     for name, values in curves.items():
         _band(ax, x, np.asarray(values, dtype=float), ALGORITHM_COLORS.get(name, "k"), name)
@@ -65,7 +62,7 @@ def draw_curves(
     ax.set_xlabel("rollouts")
     ax.set_ylabel(ylabel)
     ax.set_title(title)
-    ax.legend(ncols=2)
+    ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5))
     return figure
 
 
