@@ -172,6 +172,9 @@ class SessionRunner:
     metadata
         JSON-like data stored in every checkpoint (e.g. the resolved configuration);
         :meth:`resume` refuses a checkpoint whose metadata differ.
+    record_samples
+        Also keep every rollout's parameters as ``samples`` (S, U, K, M, B) in the history
+        (T-ball's Figure 3 draws the exploration trials from them).
     """
 
     def __init__(
@@ -186,6 +189,7 @@ class SessionRunner:
         evaluator: Evaluator | None = None,
         checkpoint: CheckpointPolicy | None = None,
         metadata: dict[str, Any] | None = None,
+        record_samples: bool = False,
     ) -> None:
         if n_sessions < 1 or n_updates < 1:
             raise ValueError(
@@ -199,6 +203,7 @@ class SessionRunner:
         self.evaluator: Evaluator = evaluator or InlineEvaluator()
         self.checkpoint = checkpoint
         self.metadata = dict(metadata or {})
+        self.record_samples = bool(record_samples)
         self._seeds = session_seeds(self.seed, self.n_sessions)
         mean = np.broadcast_to(
             task.initial_mean(), (self.n_sessions, task.n_dims, task.n_params)
@@ -234,6 +239,8 @@ class SessionRunner:
         record_update(
             self.history, update, self.optimizer, context, self.schedule.key, evaluation, rollouts
         )
+        if self.record_samples:
+            self.history.put("samples", update, samples)
         self.optimizer.tell(samples, rollouts.costs)
         self.update = update + 1
 
@@ -370,6 +377,7 @@ def run_sessions(
     checkpoint: CheckpointPolicy | None = None,
     resume: bool = False,
     metadata: dict[str, Any] | None = None,
+    record_samples: bool = False,
 ) -> dict[str, np.ndarray]:
     """Run S learning sessions of U updates, batched; return the history arrays.
 
@@ -392,6 +400,7 @@ def run_sessions(
         evaluator=evaluator,
         checkpoint=checkpoint,
         metadata=metadata,
+        record_samples=record_samples,
     )
     if resume:
         runner.resume()

@@ -58,6 +58,7 @@ def run_configured(
     progress: bool = True,
     description: str | None = None,
     evaluator: Evaluator | None = None,
+    record_samples: bool = False,
 ) -> dict[str, np.ndarray]:
     """Run (or, with ``config.resume``, continue) the sessions of ``config`` on ``task``.
 
@@ -95,6 +96,7 @@ def run_configured(
             checkpoint=checkpoint_policy(config, out_dir),
             resume=config.resume,
             metadata=checkpoint_metadata(config),
+            record_samples=record_samples,
         )
     finally:
         if own:

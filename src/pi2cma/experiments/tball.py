@@ -9,27 +9,9 @@ import numpy as np
 
 from ..analysis.claims import summarize
 from ..analysis.tball_claims import tball_claims
-from ..runner import run_sessions
-from ..tasks.base import RolloutResult
 from .config import ExperimentConfig
+from .execution import run_configured
 from .outputs import write_config, write_history, write_summary
-
-
-class RecordingSamples:
-    """Wrap a task so that the history also keeps every rollout's parameters (``samples``
-    (S, U, K, M, B)), which Figure 3 needs for the bat trajectories of the exploration trials."""
-
-    def __init__(self, task: Any) -> None:
-        self.task = task
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self.task, name)
-
-    def rollout(self, samples: Any, context: Any) -> RolloutResult:
-        result: RolloutResult = self.task.rollout(samples, context)
-        if np.shape(samples)[-3] == 1:  # the evaluation rollout of the mean: already in `mean`
-            return result
-        return RolloutResult(result.costs, {**result.record, "samples": np.asarray(samples)})
 
 
 def tball_summary(history: dict[str, np.ndarray], config: ExperimentConfig) -> dict[str, Any]:
@@ -60,15 +42,8 @@ def run_tball(
     out_dir = Path(out) / config.name
     out_dir.mkdir(parents=True, exist_ok=True)
     write_config(out_dir, config, header="Resolved configuration; rerun: pi2cma run --config THIS")
-    history = run_sessions(
-        RecordingSamples(task),  # type: ignore[arg-type]
-        config.optimizer_factory(task),
-        config.build_schedule(),
-        config.sessions,
-        config.updates,
-        seed=config.seed,
-        progress=progress,
-    )
+    # samples are kept for Figure 3's bat trajectories of the exploration trials
+    history = run_configured(config, task, out_dir, progress=progress, record_samples=True)
     write_history(out_dir, history)
     write_summary(out_dir, tball_summary(history, config))
     if figures:
