@@ -4,7 +4,8 @@
 rollouts used for learning, log y.  ``exploration``: Λ = Σ_m λ_m (μ ± σ) against rollouts,
 log y.  On a log axis the lower edge μ − σ of a band may be ≤ 0 (σ > μ when a few sessions
 lag far behind); it is clipped at μ / 10 so that the axis stays readable, and curves with
-non-positive values switch the axis to ``symlog``.  matplotlib is imported inside the functions (through :mod:`.style`).
+non-positive values switch the axis to ``symlog``.  matplotlib is imported inside the
+functions (through :mod:`.style`).
 """
 
 from __future__ import annotations
