@@ -109,6 +109,9 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--updates", type=int, default=None, help="updates (task default)")
     compare.add_argument("--seed", type=int, default=0, help="root seed (default 0)")
     compare.add_argument("--threshold", type=float, default=None, help="cost threshold")
+    compare.add_argument(
+        "--covar-min", type=float, default=None, help="λ_min of the algorithms with a floor"
+    )
     compare.add_argument("--out", type=Path, default=Path("results"), help="output folder")
     compare.add_argument("--quiet", action="store_true", help="no progress bar")
     compare.add_argument("--no-figures", action="store_true", help="skip the figures")
@@ -217,6 +220,7 @@ def _compare(args: argparse.Namespace) -> int:
         seed=args.seed,
         threshold=args.threshold,
         progress=not args.quiet,
+        covar_min=args.covar_min,
     )
     out_dir = write_compare(result, args.out, figures=not args.no_figures)
     print(f"results written to {out_dir}")
