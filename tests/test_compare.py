@@ -20,6 +20,7 @@ from pi2cma.experiments.compare import (
     median_rollouts,
     parse_algorithms,
     rollouts_to_threshold,
+    run_compare,
 )
 from pi2cma.experiments.toml_io import ConfigError
 
@@ -177,6 +178,7 @@ def test_compare_summary_and_figures(tiny_compare: Path) -> None:
         (["--task", "reaching", "--algorithms", "pi2,nope"], "allowed: pi2, pi2-decay"),
         (["--task", "walking"], "--task must be one of reaching, viapoint, tball"),
         (["--task", "reaching", "--sessions", "0"], "--sessions must be >= 1"),
+        (["--task", "reaching", "--covar-min", "0"], "--covar-min must be a number > 0"),
     ],
 )
 def test_compare_bad_usage_exits_2_with_one_line(
@@ -186,3 +188,13 @@ def test_compare_bad_usage_exits_2_with_one_line(
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
     assert not (tmp_path / "compare_reaching").exists()
+
+
+def test_covar_min_replaces_the_floor_of_the_floored_algorithms_only() -> None:
+    """λ_min = 0.1 keeps PI²-CMA's exploration ≥ 0.1 per joint; 1e-3 lets it fall below."""
+    low = run_compare("reaching", ["pi2cma", "cmaes"], sessions=1, updates=60, covar_min=1e-3)
+    default = run_compare("reaching", ["pi2cma", "cmaes"], sessions=1, updates=60)
+    assert low.setup.covar_min == 1e-3 and default.setup.covar_min == 0.1
+    assert default.results["pi2cma"].exploration.min() >= 10 * 0.1 * (1 - 1e-12)
+    assert low.results["pi2cma"].exploration.min() < 10 * 0.1
+    np.testing.assert_array_equal(low.results["cmaes"].cost, default.results["cmaes"].cost)

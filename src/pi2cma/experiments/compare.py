@@ -53,7 +53,7 @@ import json
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -449,12 +449,19 @@ def run_compare(
     seed: int = 0,
     threshold: float | None = None,
     progress: bool = False,
+    covar_min: float | None = None,
 ) -> CompareResult:
     """Run every algorithm of ``algorithms`` on ``task`` (defaults: the task's budget).
 
-    Returns the :class:`CompareResult`; nothing is written (see :func:`write_compare`).
+    ``threshold`` and ``covar_min`` (λ_min of the algorithms with a floor) replace the task's
+    defaults when given.  Returns the :class:`CompareResult`; nothing is written (see
+    :func:`write_compare`).
     """
     setup = task_setup(task)
+    if covar_min is not None:
+        if not (math.isfinite(covar_min) and covar_min > 0):
+            raise ConfigError(f"--covar-min must be a number > 0, got {covar_min!r}")
+        setup = replace(setup, covar_min=float(covar_min))
     names = parse_algorithms(list(algorithms))
     n_sessions = setup.sessions if sessions is None else int(sessions)
     n_updates = setup.updates if updates is None else int(updates)
@@ -510,7 +517,9 @@ def compare_table(result: CompareResult) -> str:
     setup = result.setup
     caption = (
         f"**{setup.name}**: {result.sessions} sessions × {result.updates} updates, "
-        f"K = {setup.n_samples} rollouts per update, {setup.schedule_text}; seed {result.seed}. "
+        f"K = {setup.n_samples} rollouts per update, {setup.schedule_text}, "
+        f"λ_init = {_number(setup.covar)}, λ_min = {_number(setup.covar_min)}; "
+        f"seed {result.seed}. "
         f"Rollouts to threshold: until the mean's cost ≤ {_number(result.threshold)} (median over"
         f" sessions, — if half of them never get there). p: two-sided Mann–Whitney U"
         f" of the final costs vs the best (lowest median)."
