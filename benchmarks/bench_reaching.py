@@ -52,6 +52,15 @@ def _twin_update(mean: np.ndarray, covar: np.ndarray, samples: np.ndarray, costs
     return np.stack(means), np.stack(covars), new_paths
 
 
+def _numpy_rollout(task: Any, samples: np.ndarray, goal: np.ndarray) -> np.ndarray:
+    return np.asarray(task.rollout(samples, goal).costs)
+
+
+def _numpy_sample(mean: np.ndarray, covar: np.ndarray, noise: np.ndarray) -> np.ndarray:
+    return np.asarray(mean[:, None] + np.einsum("smbc,skmc->skmb", np.linalg.cholesky(covar),
+                                                noise))
+
+
 def make_updater(kernel: str) -> Callable[..., tuple[Any, ...]]:
     if kernel == "twin":
         return _twin_update
@@ -80,14 +89,19 @@ def protocol(experiment: Any, kernel: str, n_updates: int) -> tuple[float, np.nd
     covar = template.covar
     paths = PathState.initial(mean.shape[:-1], mean.shape[-1]) if config.evolution_paths else None
     update = make_updater(kernel)
+    rollout, draw = _numpy_rollout, _numpy_sample
+    if kernel == "numba":  # the compiled rollout and sampling of pi2cma.tasks._reaching_numba
+        from pi2cma.tasks._reaching_numba import rollout_costs, sample
+
+        rollout, draw = rollout_costs, sample
     curve = np.empty((n_sessions, n_updates))
     start = time.perf_counter()
     for u in range(n_updates):
         goal = schedule(u)
-        curve[:, u] = task.rollout(mean[:, None], goal).costs.sum(axis=-1)[:, 0]
+        curve[:, u] = rollout(task, mean[:, None], goal).sum(axis=-1)[:, 0]
         noise = np.stack([g.standard_normal((n_samples, *mean.shape[1:])) for g in generators])
-        samples = mean[:, None] + np.einsum("smbc,skmc->skmb", np.linalg.cholesky(covar), noise)
-        costs = task.rollout(samples, goal).costs
+        samples = draw(mean, covar, noise)
+        costs = rollout(task, samples, goal)
         np.linalg.eigvalsh(covar)  # the exploration record of the runner
         mean, covar, paths = update(mean, covar, samples, costs, basis, config, paths)
     return time.perf_counter() - start, curve

@@ -167,3 +167,46 @@ def test_non_finite_input_behaves_like_eigh() -> None:
         bound_covar_eigh(covar, 0.1, None)
     with pytest.raises(np.linalg.LinAlgError):  # handed to eigh, not silently clamped
         bound_covar3(covar, 0.1, None)
+
+
+@settings(max_examples=100, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1),
+       kind=st.sampled_from(["random", "pair", "triple", "ill"]))
+def test_closed_form_inverse_sqrt_agrees_with_eigh(seed: int, kind: str) -> None:
+    """C^{-1/2} of the evolution paths: closed form (eigh beyond its condition limit)."""
+    from pi2cma.core._numba_kernels import inverse_sqrt3
+    from pi2cma.core.paths import inverse_sqrt, inverse_sqrt_eigh
+
+    rng = np.random.default_rng(seed)
+    n = 64
+    scale = 10.0 ** rng.uniform(-6, 6, size=(n, 1))
+    if kind == "random":  # condition numbers up to ~100
+        values = np.exp(rng.uniform(0.0, np.log(100.0), size=(n, 3)))
+    elif kind == "pair":
+        values = np.exp(rng.uniform(0.0, 4.0, size=(n, 3)))
+        values[:, 1] = values[:, 0] * (1 + 10.0 ** rng.uniform(-16, -2, size=n))
+    elif kind == "triple":
+        values = np.ones((n, 3)) + 10.0 ** rng.uniform(-16, -2, size=(n, 3))
+    else:  # beyond the limit: handed to eigh
+        values = np.exp(rng.uniform(0.0, np.log(1e6), size=(n, 3)))
+    covar = _from_spectrum(rng, values * scale)
+    expected = inverse_sqrt_eigh(covar)
+    got = inverse_sqrt(covar)
+    rel = np.abs(got - expected).max(axis=(-1, -2)) / np.abs(expected).max(axis=(-1, -2))
+    assert rel.max() <= TOL
+    for j in range(8):  # the compiled scalar version
+        a = covar[j]
+        ok, *entries = inverse_sqrt3(a[0, 0], a[1, 1], a[2, 2], a[0, 1], a[0, 2], a[1, 2])
+        if ok:
+            out = from_entries(np.array(entries))
+            assert np.abs(out - expected[j]).max() <= TOL * np.abs(expected[j]).max()
+        else:
+            assert kind == "ill"
+
+
+def test_inverse_sqrt_of_identity_and_bounded_matrices() -> None:
+    from pi2cma.core.paths import inverse_sqrt
+
+    np.testing.assert_allclose(inverse_sqrt(np.broadcast_to(4.0 * np.eye(3), (2, 3, 3))),
+                               np.broadcast_to(0.5 * np.eye(3), (2, 3, 3)), rtol=1e-15)
+    np.testing.assert_allclose(inverse_sqrt(np.eye(2)[None]), np.eye(2)[None], rtol=1e-15)

@@ -118,3 +118,99 @@ def test_numba_rejects_what_it_does_not_implement(changes: dict[str, object]) ->
         check_kernel("numba", UpdateConfig(**changes))  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="kernel must be one of"):
         check_kernel("cuda", UpdateConfig())
+
+
+def test_numba_paths_state_matches_numpy() -> None:
+    """Evolution paths computed inside the kernel: σ, p_σ, p_c and the generation."""
+    rng = np.random.default_rng(7)
+    basis = rng.random((12, 3)) + 0.05
+    mean = rng.normal(size=(3, 4, 3))
+    factor = rng.normal(size=(3, 4, 3, 3)) * 0.4
+    covar = factor @ np.swapaxes(factor, -1, -2) + 0.1 * np.eye(3)
+    config = UpdateConfig(covar_min=0.1, evolution_paths=True, learning_rate=0.7)
+    paths = None
+    for _ in range(5):
+        samples = mean[:, None] + rng.normal(size=(3, 10, 4, 3))
+        costs = rng.exponential(size=(3, 10, 12))
+        ref = update(mean, covar, samples, costs, basis, config, paths)
+        got = update_with_kernel("numba", mean, covar, samples, costs, basis, config, paths)
+        assert ref[2].paths is not None and got[2].paths is not None
+        for name in ("sigma", "path_sigma", "path_c"):
+            np.testing.assert_allclose(getattr(got[2].paths, name), getattr(ref[2].paths, name),
+                                       rtol=0, atol=TOL)
+        assert got[2].paths.generation == ref[2].paths.generation
+        np.testing.assert_allclose(got[1], ref[1], rtol=0, atol=TOL * np.abs(ref[1]).max())
+        mean, covar, paths = ref[0], ref[1], ref[2].paths
+
+
+def _reaching_pi2cma(kernel: str) -> list[tuple[np.ndarray, np.ndarray]]:
+    from pi2cma import PI2CMA
+    from pi2cma.tasks.reaching import ReachingArm
+
+    task = ReachingArm()
+    opt = PI2CMA(np.zeros((3, task.n_dims, task.n_params)), 0.1, basis=task.basis,
+                 n_samples=10, eliteness=10.0, covar_min=0.1, evolution_paths=True, rng=5,
+                 kernel=kernel)  # type: ignore[arg-type]
+    history = []
+    for _ in range(8):
+        samples = opt.ask()
+        opt.tell(samples, task.rollout(samples, np.array([0.0, 0.5])).costs)
+        history.append((opt.mean, opt.covar))
+    return history
+
+
+def test_optimizer_numba_kernel_gives_the_numpy_history() -> None:
+    for (mean_np, covar_np), (mean_nb, covar_nb) in zip(
+        _reaching_pi2cma("numpy"), _reaching_pi2cma("numba"), strict=True
+    ):
+        np.testing.assert_allclose(mean_nb, mean_np, rtol=0, atol=TOL * np.abs(mean_np).max())
+        np.testing.assert_allclose(covar_nb, covar_np, rtol=0, atol=TOL * np.abs(covar_np).max())
+
+
+def test_optimizer_kernel_validated_and_in_state() -> None:
+    from pi2cma import PI2CMA, Optimizer
+
+    with pytest.raises(ValueError, match="kernel"):
+        PI2CMA(np.zeros((2, 3)), basis=np.ones((4, 3)), weighting="cem", kernel="numba")
+    with pytest.raises(ValueError, match="kernel"):
+        PI2CMA(np.zeros((2, 3)), kernel="cuda")  # type: ignore[arg-type]
+    opt = PI2CMA(np.zeros((2, 3)), basis=np.ones((4, 3)), covar_min=0.1, kernel="numba")
+    assert opt.kernel == "numba" and opt.state["kernel"] == "numba"
+    assert Optimizer.from_state(opt.state).kernel == "numba"
+    legacy = dict(opt.state)
+    del legacy["kernel"]
+    assert Optimizer.from_state(legacy).kernel == "numpy"
+
+
+@settings(max_examples=50, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), per_session_goal=st.booleans(),
+       comfort=st.sampled_from(["max", "max_abs"]))
+def test_numba_reaching_rollout_matches_numpy(seed: int, per_session_goal: bool,
+                                              comfort: str) -> None:
+    from pi2cma.tasks._reaching_numba import rollout_costs
+    from pi2cma.tasks.reaching import ReachingArm
+
+    task = ReachingArm(comfort=comfort)  # type: ignore[arg-type]
+    rng = np.random.default_rng(seed)
+    samples = rng.normal(size=(4, 10, task.n_dims, task.n_params)) * rng.uniform(0.1, 30)
+    goal = rng.normal(size=(4, 2)) if per_session_goal else np.array([0.0, 0.5])
+    expected = task.rollout(samples, goal).costs
+    got = rollout_costs(task, samples, goal)
+    assert got.shape == expected.shape
+    np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12)
+    # unbatched (K, M, B) and a single mean rollout (S, 1, M, B)
+    np.testing.assert_allclose(rollout_costs(task, samples[0], goal[0] if goal.ndim > 1 else goal),
+                               task.rollout(samples[0], goal[0] if goal.ndim > 1 else goal).costs,
+                               rtol=1e-12, atol=1e-12)
+
+
+def test_numba_sample_matches_cholesky() -> None:
+    from pi2cma.tasks._reaching_numba import sample
+
+    rng = np.random.default_rng(3)
+    mean = rng.normal(size=(5, 10, 3))
+    factor = rng.normal(size=(5, 10, 3, 3))
+    covar = factor @ np.swapaxes(factor, -1, -2) + 0.1 * np.eye(3)
+    noise = rng.normal(size=(5, 10, 10, 3))
+    expected = mean[:, None] + np.einsum("smbc,skmc->skmb", np.linalg.cholesky(covar), noise)
+    np.testing.assert_allclose(sample(mean, covar, noise), expected, rtol=0, atol=1e-13)

@@ -36,6 +36,10 @@ _EPS = float(np.finfo(np.float64).eps)
 #: Error estimate of a trigonometric eigenvalue: ERR_FACTOR · ε · s · (1 + s / gap), capped.
 ERR_FACTOR = 32.0
 _ERR_CAP = 1e-6
+SQRT3 = math.sqrt(3.0)
+#: :func:`inverse_sqrt3_entries` handles blocks with λ₁ / λ₃ up to this (error ≲ 2e-13 of the
+#: result's scale, measured against 40-digit arithmetic); worse-conditioned ones go to eigh.
+INV_SQRT_MAX_CONDITION = 100.0
 
 
 def eigenvalues3(
@@ -45,7 +49,8 @@ def eigenvalues3(
     """Eigenvalues λ₁ ≥ λ₂ ≥ λ₃ of symmetric 3 × 3 matrices given by their six entries (n,).
 
     Trigonometric method: with q = tr A / 3, p = ‖A − qI‖_F / √6 and r = det((A − qI)/p) / 2,
-    λ = q + 2p cos(arccos(r)/3 + 2πj/3), j = 0, 1, 2.
+    λ = q + 2p cos(arccos(r)/3 + 2πj/3), j = 0, 1, 2; with φ = arccos(r)/3,
+    2 cos(φ + 2π/3) = −cos φ − √3 sin φ, and λ₂ = 3q − λ₁ − λ₃ (the trace).
     """
     q = (a00 + a11 + a22) / 3.0
     b00 = a00 - q
@@ -61,8 +66,9 @@ def eigenvalues3(
     with np.errstate(divide="ignore", invalid="ignore"):
         r = np.where(p > 0.0, det / (2.0 * p * p * p), 0.0)
     phi = np.arccos(np.clip(r, -1.0, 1.0)) / 3.0
-    largest = q + 2.0 * p * np.cos(phi)
-    smallest = q + 2.0 * p * np.cos(phi + 2.0 * math.pi / 3.0)
+    cos_phi = np.cos(phi)
+    largest = q + 2.0 * p * cos_phi
+    smallest = q - p * (cos_phi + SQRT3 * np.sin(phi))
     middle = 3.0 * q - largest - smallest
     return largest, middle, smallest
 
@@ -200,3 +206,38 @@ def clamp3_entries(
         fixed = bound_covar_eigh(from_entries(entries[:, hard]), covar_min, covar_max)
         out[:, hard] = fixed.reshape(-1, 9)[:, [0, 4, 8, 1, 2, 5]].T
     return out, fallback
+
+
+def inverse_sqrt3_entries(entries: FloatArray) -> tuple[FloatArray, np.ndarray]:
+    """A^{-1/2} of SPD 3 × 3 blocks on unique entries: (6, n) → ((6, n), (n,) bool ok).
+
+    Newton interpolation of f(λ) = λ^{-1/2} at the eigenvalues λ₁ ≥ λ₂ ≥ λ₃ (exact for any
+    symmetric A, degenerate ones included): f(A) = f(λ₁) I + f[λ₁, λ₂] (A − λ₁I)
+    + f[λ₁, λ₂, λ₃] (A − λ₁I)(A − λ₂I), with the divided differences in cancellation-free form
+    (s_j = √λ_j): f[λ₁, λ₂] = −1 / (s₁ s₂ (s₁ + s₂)),
+    f[λ₁, λ₂, λ₃] = (s₁ + s₂ + s₃) / (s₁ s₂ s₃ (s₁ + s₂)(s₂ + s₃)(s₁ + s₃)).
+    Errors of clustered eigenvalues enter only at second order.  Blocks with
+    λ₁ / λ₃ > INV_SQRT_MAX_CONDITION, λ₃ ≤ 0 or non-finite entries are not ok (use eigh);
+    their lanes hold garbage.
+    """
+    a00, a11, a22, a01, a02, a12 = entries
+    l1, l2, l3 = eigenvalues3(a00, a11, a22, a01, a02, a12)
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        ok = np.isfinite(l1) & (l3 > 0.0) & (l3 * INV_SQRT_MAX_CONDITION >= l1)
+        l2 = np.maximum(l2, l3)
+        s1 = np.sqrt(l1)
+        s2 = np.sqrt(l2)
+        s3 = np.sqrt(l3)
+        f1 = 1.0 / s1
+        d12 = -1.0 / (s1 * s2 * (s1 + s2))
+        d123 = (s1 + s2 + s3) / (s1 * s2 * s3 * (s1 + s2) * (s2 + s3) * (s1 + s3))
+    x00, x11, x22 = a00 - l1, a11 - l1, a22 - l1
+    y00, y11, y22 = a00 - l2, a11 - l2, a22 - l2
+    out = np.empty_like(entries)
+    out[0] = f1 + d12 * x00 + d123 * (x00 * y00 + a01 * a01 + a02 * a02)
+    out[1] = f1 + d12 * x11 + d123 * (a01 * a01 + x11 * y11 + a12 * a12)
+    out[2] = f1 + d12 * x22 + d123 * (a02 * a02 + a12 * a12 + x22 * y22)
+    out[3] = d12 * a01 + d123 * (x00 * a01 + a01 * y11 + a02 * a12)
+    out[4] = d12 * a02 + d123 * (x00 * a02 + a01 * a12 + a02 * y22)
+    out[5] = d12 * a12 + d123 * (a01 * a02 + x11 * a12 + a12 * y22)
+    return out, ok

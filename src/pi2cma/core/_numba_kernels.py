@@ -1,11 +1,17 @@
 """Fused compiled per-time-step PI²-CMA update (numba, ``cache=True``; imported lazily).
 
 One pass over sessions s, dimensions m and time steps i computes what
-:func:`pi2cma.core.update.update_unchecked` computes for the configuration of the reaching
-benchmark: ``pi2`` weighting, ``covar`` projection, ``linear`` temporal weights, ``adapt`` with
-per-step boundcovar (absolute bounds).  It returns the new mean, the T-weighted average of the
-bounded per-step covariances and the probabilities; the rest (learning rate, evolution paths,
-symmetrisation) is shared numpy code.  numpy is the reference; this agrees with it to ≤ 1e-12.
+:func:`pi2cma.core.update.update_unchecked` computes for ``pi2`` weighting, ``covar``
+projection and ``linear`` temporal weights, with absolute bounds per step or after averaging:
+the probabilities, the new mean, the T-weighted average of the (bounded) per-step covariances,
+and — for ``covar_update="adapt"`` — the tail of
+:func:`~pi2cma.core.update.finish_covariance` too (evolution paths of
+:mod:`pi2cma.core.paths`, the final boundcovar, the learning rate).  numpy is the reference;
+this agrees with it to ≤ 1e-12 per update.
+
+For B = 3 the clamp is the closed form of :mod:`pi2cma.core._clamp3` (same method and fallback
+rules, eigh for the hard cases) and C^{-1/2} of the evolution paths is
+:func:`inverse_sqrt3`; other B use LAPACK ``eigh`` per block.
 """
 
 from __future__ import annotations
@@ -15,13 +21,17 @@ import math
 import numpy as np
 from numba import njit
 
-from ._clamp3 import _ERR_CAP, ERR_FACTOR, GAP_RTOL
+from ._clamp3 import _ERR_CAP, ERR_FACTOR, GAP_RTOL, INV_SQRT_MAX_CONDITION, SQRT3
 from .weighting import FLAT_COSTS_RTOL
 
 _EPS = float(np.finfo(np.float64).eps)
-_TWO_PI_3 = 2.0 * math.pi / 3.0
 _ROWS = (0, 1, 2, 0, 0, 1)  # the unique-entry order of _clamp3.ENTRY_INDEX
 _COLS = (0, 1, 2, 1, 2, 2)
+
+#: ``finish`` modes of :func:`pi2cma_kernel`
+FINISH_NONE = 0  # return the raw T-averaged estimate (numpy finishes: fixed / decay)
+FINISH_PLAIN = 1  # adapt without evolution paths
+FINISH_PATHS = 2  # adapt with evolution paths
 
 
 @njit(cache=True, fastmath=False)
@@ -34,15 +44,11 @@ def _uncertain(value: float, gap: float, bound: float, scale: float) -> bool:
 
 
 @njit(cache=True, fastmath=False)
-def clamp3(entries: np.ndarray, floor: float, cap: float, out: np.ndarray) -> bool:
-    """Closed-form clamp of one symmetric 3 × 3 matrix given by its six entries
-    (a00, a11, a22, a01, a02, a12) into ``out``; False for a hard case (caller uses eigh).
-
-    Same method and fallback rules as :func:`pi2cma.core._clamp3.clamp3_entries`.
-    """
-    a00, a11, a22, a01, a02, a12 = (
-        entries[0], entries[1], entries[2], entries[3], entries[4], entries[5]
-    )
+def eigenvalues3(
+    a00: float, a11: float, a22: float, a01: float, a02: float, a12: float
+) -> tuple[float, float, float]:
+    """λ₁ ≥ λ₂ ≥ λ₃ of one symmetric 3 × 3 matrix; same formulas (and operation order) as
+    :func:`pi2cma.core._clamp3.eigenvalues3` (one arccos, one sin/cos pair)."""
     q = (a00 + a11 + a22) / 3.0
     b00 = a00 - q
     b11 = a11 - q
@@ -57,31 +63,45 @@ def clamp3(entries: np.ndarray, floor: float, cap: float, out: np.ndarray) -> bo
     r = det / (2.0 * p * p * p) if p > 0.0 else 0.0
     r = min(1.0, max(-1.0, r))
     phi = math.acos(r) / 3.0
-    l1 = q + 2.0 * p * math.cos(phi)
-    l3 = q + 2.0 * p * math.cos(phi + _TWO_PI_3)
+    cos_phi = math.cos(phi)
+    sin_phi = math.sin(phi)
+    l1 = q + 2.0 * p * cos_phi
+    l3 = q - p * (cos_phi + SQRT3 * sin_phi)  # 2 cos(φ + 2π/3) = −cos φ − √3 sin φ
     l2 = 3.0 * q - l1 - l3
+    return l1, l2, l3
+
+
+@njit(cache=True, fastmath=False)
+def _clamp3_scalar(
+    a00: float, a11: float, a22: float, a01: float, a02: float, a12: float,
+    floor: float, cap: float,
+) -> tuple[bool, float, float, float, float, float, float]:
+    """(ok, six clamped entries) of one block; ok False for a hard case (caller uses eigh)."""
+    l1, l2, l3 = eigenvalues3(a00, a11, a22, a01, a02, a12)
     scale = max(abs(l1), abs(l3))
     if not math.isfinite(scale):
-        return False
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     gap1 = l1 - l2
     gap3 = l2 - l3
     gap2 = min(gap1, gap3)
-    for bound in (floor, cap):
-        if (
-            _uncertain(l1, gap1, bound, scale)
-            or _uncertain(l2, gap2, bound, scale)
-            or _uncertain(l3, gap3, bound, scale)
-        ):
-            return False
+    if (
+        _uncertain(l1, gap1, floor, scale)
+        or _uncertain(l2, gap2, floor, scale)
+        or _uncertain(l3, gap3, floor, scale)
+        or _uncertain(l1, gap1, cap, scale)
+        or _uncertain(l2, gap2, cap, scale)
+        or _uncertain(l3, gap3, cap, scale)
+    ):
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     mode_floor = l2 < floor
     mode_cap = l2 > cap
     mode_inside = not (mode_floor or mode_cap)
     need1 = (mode_floor and not l1 < floor) or (mode_inside and l1 > cap)
     need3 = (mode_cap and not l3 > cap) or (mode_inside and l3 < floor)
     if need1 and need3:
-        return False
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     if (need1 and gap1 < GAP_RTOL * scale) or (need3 and gap3 < GAP_RTOL * scale):
-        return False
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     base = 1.0 if mode_inside else 0.0
     diag = floor if mode_floor else (cap if mode_cap else 0.0)
     alpha = 0.0
@@ -92,19 +112,21 @@ def clamp3(entries: np.ndarray, floor: float, cap: float, out: np.ndarray) -> bo
         d1 = a11 - value
         d2 = a22 - value
         # cross products of the rows of A − λI; the largest is along the eigenvector
+        # (ties resolved as in _clamp3._eigenvector: r0×r1, then r0×r2, then r1×r2)
         c0, c1, c2 = a01 * a12 - a02 * d1, a02 * a01 - d0 * a12, d0 * d1 - a01 * a01
-        n_best = c0 * c0 + c1 * c1 + c2 * c2
-        v0, v1, v2 = c0, c1, c2
-        c0, c1, c2 = a01 * d2 - a02 * a12, a02 * a02 - d0 * d2, d0 * a12 - a01 * a02
-        n = c0 * c0 + c1 * c1 + c2 * c2
-        if n > n_best:
-            n_best, v0, v1, v2 = n, c0, c1, c2
-        c0, c1, c2 = d1 * d2 - a12 * a12, a12 * a02 - a01 * d2, a01 * a12 - d1 * a02
-        n = c0 * c0 + c1 * c1 + c2 * c2
-        if n > n_best:
-            n_best, v0, v1, v2 = n, c0, c1, c2
+        n01 = c0 * c0 + c1 * c1 + c2 * c2
+        e0, e1, e2 = a01 * d2 - a02 * a12, a02 * a02 - d0 * d2, d0 * a12 - a01 * a02
+        n02 = e0 * e0 + e1 * e1 + e2 * e2
+        f0, f1, f2 = d1 * d2 - a12 * a12, a12 * a02 - a01 * d2, a01 * a12 - d1 * a02
+        n12 = f0 * f0 + f1 * f1 + f2 * f2
+        if n01 >= n02 and n01 >= n12:
+            n_best, v0, v1, v2 = n01, c0, c1, c2
+        elif n02 >= n12:
+            n_best, v0, v1, v2 = n02, e0, e1, e2
+        else:
+            n_best, v0, v1, v2 = n12, f0, f1, f2
         if not n_best > 0.0:
-            return False
+            return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
         inv = 1.0 / math.sqrt(n_best)
         v0 *= inv
         v1 *= inv
@@ -116,13 +138,38 @@ def clamp3(entries: np.ndarray, floor: float, cap: float, out: np.ndarray) -> bo
         clamped = min(max(rayleigh, floor), cap)
         reference = rayleigh if mode_inside else (floor if mode_floor else cap)
         alpha = clamped - reference
-    out[0] = base * a00 + diag + alpha * v0 * v0
-    out[1] = base * a11 + diag + alpha * v1 * v1
-    out[2] = base * a22 + diag + alpha * v2 * v2
-    out[3] = base * a01 + alpha * v0 * v1
-    out[4] = base * a02 + alpha * v0 * v2
-    out[5] = base * a12 + alpha * v1 * v2
-    return True
+    aw0 = alpha * v0
+    aw1 = alpha * v1
+    aw2 = alpha * v2
+    return (
+        True,
+        base * a00 + diag + aw0 * v0,
+        base * a11 + diag + aw1 * v1,
+        base * a22 + diag + aw2 * v2,
+        base * a01 + aw0 * v1,
+        base * a02 + aw0 * v2,
+        base * a12 + aw1 * v2,
+    )
+
+
+@njit(cache=True, fastmath=False)
+def clamp3(entries: np.ndarray, floor: float, cap: float, out: np.ndarray) -> bool:
+    """Closed-form clamp of one symmetric 3 × 3 matrix given by its six entries
+    (a00, a11, a22, a01, a02, a12) into ``out`` (6,); False for a hard case (caller uses eigh).
+
+    Same method and fallback rules as :func:`pi2cma.core._clamp3.clamp3_entries`.
+    """
+    ok, o0, o1, o2, o3, o4, o5 = _clamp3_scalar(
+        entries[0], entries[1], entries[2], entries[3], entries[4], entries[5], floor, cap
+    )
+    if ok:
+        out[0] = o0
+        out[1] = o1
+        out[2] = o2
+        out[3] = o3
+        out[4] = o4
+        out[5] = o5
+    return ok
 
 
 @njit(cache=True, fastmath=False)
@@ -141,7 +188,145 @@ def _bound_eigh(matrix: np.ndarray, floor: float, cap: float) -> np.ndarray:
 
 
 @njit(cache=True, fastmath=False)
-def pi2cma_kernel(
+def _bound3(
+    a00: float, a11: float, a22: float, a01: float, a02: float, a12: float,
+    floor: float, cap: float, sigma: np.ndarray,
+) -> tuple[float, float, float, float, float, float]:
+    """boundcovar of one 3 × 3 block: closed form, eigh for the hard cases (``sigma`` scratch)."""
+    ok, o0, o1, o2, o3, o4, o5 = _clamp3_scalar(a00, a11, a22, a01, a02, a12, floor, cap)
+    if ok:
+        return o0, o1, o2, o3, o4, o5
+    sigma[0, 0] = a00
+    sigma[1, 1] = a11
+    sigma[2, 2] = a22
+    sigma[0, 1] = sigma[1, 0] = a01
+    sigma[0, 2] = sigma[2, 0] = a02
+    sigma[1, 2] = sigma[2, 1] = a12
+    fixed = _bound_eigh(sigma, floor, cap)
+    return fixed[0, 0], fixed[1, 1], fixed[2, 2], fixed[0, 1], fixed[0, 2], fixed[1, 2]
+
+
+@njit(cache=True, fastmath=False)
+def _inverse_sqrt_eigh(matrix: np.ndarray) -> np.ndarray:
+    """C^{-1/2} of one SPD block by eigh, as :func:`pi2cma.core.paths.inverse_sqrt`."""
+    values, vectors = np.linalg.eigh(0.5 * (matrix + matrix.T))
+    size = matrix.shape[0]
+    out = np.zeros((size, size))
+    for j in range(size):
+        scale = 1.0 / math.sqrt(max(values[j], 1e-300))
+        for a in range(size):
+            for b in range(size):
+                out[a, b] += vectors[a, j] * scale * vectors[b, j]
+    return out
+
+
+@njit(cache=True, fastmath=False)
+def inverse_sqrt3(
+    a00: float, a11: float, a22: float, a01: float, a02: float, a12: float
+) -> tuple[bool, float, float, float, float, float, float]:
+    """(ok, six entries of A^{-1/2}) of one SPD 3 × 3 block by Newton interpolation.
+
+    Same formula as :func:`pi2cma.core._clamp3.inverse_sqrt3_entries` (see there); ok is
+    False when λ₃ < λ₁ / INV_SQRT_MAX_CONDITION or the input is not finite (use eigh).
+    """
+    l1, l2, l3 = eigenvalues3(a00, a11, a22, a01, a02, a12)
+    if not (math.isfinite(l1) and l3 > 0.0 and l3 * INV_SQRT_MAX_CONDITION >= l1):
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    l2 = max(l2, l3)
+    s1 = math.sqrt(l1)
+    s2 = math.sqrt(l2)
+    s3 = math.sqrt(l3)
+    f1 = 1.0 / s1
+    d12 = -1.0 / (s1 * s2 * (s1 + s2))  # f[λ₁, λ₂]
+    d123 = (s1 + s2 + s3) / (s1 * s2 * s3 * (s1 + s2) * (s2 + s3) * (s1 + s3))  # f[λ₁, λ₂, λ₃]
+    # X = A − λ₁I, Y = A − λ₂I; f(A) = f₁ I + f[1,2] X + f[1,2,3] X Y
+    x00, x11, x22 = a00 - l1, a11 - l1, a22 - l1
+    y00, y11, y22 = a00 - l2, a11 - l2, a22 - l2
+    p00 = x00 * y00 + a01 * a01 + a02 * a02
+    p11 = a01 * a01 + x11 * y11 + a12 * a12
+    p22 = a02 * a02 + a12 * a12 + x22 * y22
+    p01 = x00 * a01 + a01 * y11 + a02 * a12
+    p02 = x00 * a02 + a01 * a12 + a02 * y22
+    p12 = a01 * a02 + x11 * a12 + a12 * y22
+    return (
+        True,
+        f1 + d12 * x00 + d123 * p00,
+        f1 + d12 * x11 + d123 * p11,
+        f1 + d12 * x22 + d123 * p22,
+        d12 * a01 + d123 * p01,
+        d12 * a02 + d123 * p02,
+        d12 * a12 + d123 * p12,
+    )
+
+
+@njit(cache=True, fastmath=False)
+def _dim3(
+    s: int, m: int, covar: np.ndarray, probabilities: np.ndarray, basis: np.ndarray,
+    t_weights: np.ndarray, eps: np.ndarray, floor: float, cap: float, bounded: bool,
+    sigma_s: np.ndarray, step: np.ndarray, acc6: np.ndarray,
+) -> None:
+    """B = 3, dimension m of session s: Σ_i T_i δθ_i into ``step`` and Σ_i T_i Σ_i (bounded
+    per step if ``bounded``) into ``acc6`` (unique entries), on scalars (Alg. 1 l. 22–28)."""
+    n_samples = eps.shape[0]
+    c00, c01, c02 = covar[s, m, 0, 0], covar[s, m, 0, 1], covar[s, m, 0, 2]
+    c10, c11, c12 = covar[s, m, 1, 0], covar[s, m, 1, 1], covar[s, m, 1, 2]
+    c20, c21, c22 = covar[s, m, 2, 0], covar[s, m, 2, 1], covar[s, m, 2, 2]
+    st0 = st1 = st2 = 0.0
+    r00 = r11 = r22 = r01 = r02 = r12 = 0.0
+    for i in range(basis.shape[0]):
+        w0 = w1 = w2 = 0.0
+        e00 = e11 = e22 = e01 = e02 = e12 = 0.0
+        for k in range(n_samples):
+            pk = probabilities[s, k, i]
+            x0 = eps[k, 0]
+            x1 = eps[k, 1]
+            x2 = eps[k, 2]
+            w0 += pk * x0
+            w1 += pk * x1
+            w2 += pk * x2
+            e00 += pk * x0 * x0
+            e11 += pk * x1 * x1
+            e22 += pk * x2 * x2
+            e01 += pk * x0 * x1
+            e02 += pk * x0 * x2
+            e12 += pk * x1 * x2
+        g0 = basis[i, 0]
+        g1 = basis[i, 1]
+        g2 = basis[i, 2]
+        along = w0 * g0 + w1 * g1 + w2 * g2
+        m0 = c00 * g0 + c01 * g1 + c02 * g2
+        m1 = c10 * g0 + c11 * g1 + c12 * g2
+        m2 = c20 * g0 + c21 * g1 + c22 * g2
+        denominator = m0 * g0 + m1 * g1 + m2 * g2
+        t = t_weights[i]
+        coefficient = t * along / denominator
+        st0 += m0 * coefficient
+        st1 += m1 * coefficient
+        st2 += m2 * coefficient
+        if bounded:
+            e00, e11, e22, e01, e02, e12 = _bound3(
+                e00, e11, e22, e01, e02, e12, floor, cap, sigma_s
+            )
+        r00 += t * e00
+        r11 += t * e11
+        r22 += t * e22
+        r01 += t * e01
+        r02 += t * e02
+        r12 += t * e12
+    step[0] = st0
+    step[1] = st1
+    step[2] = st2
+    acc6[0] = r00
+    acc6[1] = r11
+    acc6[2] = r22
+    acc6[3] = r01
+    acc6[4] = r02
+    acc6[5] = r12
+
+
+@njit(cache=True, fastmath=False)
+def _session(
+    s: int,
     mean: np.ndarray,  # (S, M, B)
     covar: np.ndarray,  # (S, M, B, B)
     samples: np.ndarray,  # (S, K, M, B)
@@ -151,15 +336,29 @@ def pi2cma_kernel(
     floor: float,
     cap: float,
     bounded: bool,
+    finish: int,
+    learning_rate: float,
+    sigma: np.ndarray,  # (S, M) σ (FINISH_PATHS)
+    path_sigma: np.ndarray,  # (S, M, B) p_σ
+    path_c: np.ndarray,  # (S, M, B) p_c
+    generation: int,
     new_mean: np.ndarray,  # out (S, M, B)
-    raw_covar: np.ndarray,  # out (S, M, B, B)
+    new_covar: np.ndarray,  # out (S, M, B, B)
     probabilities: np.ndarray,  # out (S, K, N)
+    weights: np.ndarray,  # out (S, K) P̄_k = Σ_i T_i P_k,i
+    new_sigma: np.ndarray,  # out (S, M)
+    new_path_sigma: np.ndarray,  # out (S, M, B)
+    new_path_c: np.ndarray,  # out (S, M, B)
 ) -> None:
-    """One per-time-step update of S sessions (Alg. 1 lines 14–28) into the ``out`` arrays.
+    """The update of session ``s`` (see :func:`pi2cma_kernel`) into the ``out`` arrays.
 
     ``bounded``: apply boundcovar into [floor, cap] per time step (else plain averaging).
+    ``finish``: FINISH_NONE — ``new_covar`` is the raw T-averaged estimate; FINISH_PLAIN —
+    the final covariance of ``covar_update="adapt"`` without paths (bound after averaging if
+    not ``bounded``, learning rate); FINISH_PATHS — the same with the evolution paths
+    (tutorial eqs 41–47 as in :func:`pi2cma.core.paths.cumulate`; the path arrays are used).
     """
-    n_sessions, n_samples, n_dims, n_params = samples.shape
+    _, n_samples, n_dims, n_params = samples.shape
     n_steps = costs.shape[2]
     t_weights = np.empty(n_steps)
     t_sum = 0.0
@@ -167,16 +366,18 @@ def pi2cma_kernel(
         t_sum += n_steps - i
     for i in range(n_steps):
         t_weights[i] = (n_steps - i) / t_sum  # (Alg. 1 l. 27) T_i = (N − i) / Σ_j (N − j)
+    has_bounds = math.isfinite(floor) or math.isfinite(cap)
     to_go = np.empty(n_samples)
     eps = np.empty((n_samples, n_params))
     weighted = np.empty(n_params)
     metric = np.empty(n_params)
-    entries = np.empty(6)
-    clamped = np.empty(6)
     acc6 = np.empty(6)
-    sigma = np.empty((n_params, n_params))
+    sigma_s = np.empty((n_params, n_params))
+    raw = np.empty((n_params, n_params))
     step = np.empty(n_params)
-    for s in range(n_sessions):
+    y_w = np.empty(n_params)
+    whitened = np.empty(n_params)
+    for _ in range(1):  # one session (the body of the loop over s)
         # probabilities per time step (Alg. 1 lines 17–19), cost-to-go accumulated backwards
         for k in range(n_samples):
             to_go[k] = 0.0
@@ -196,6 +397,28 @@ def pi2cma_kernel(
                 total += e
             for k in range(n_samples):
                 probabilities[s, k, i] /= total
+        for k in range(n_samples):
+            total = 0.0
+            for i in range(n_steps):
+                total += probabilities[s, k, i] * t_weights[i]
+            weights[s, k] = total
+        # path constants (tutorial eqs 55–57), per session: μ_eff = 1 / Σ P̄_k²
+        mu_eff = 0.0
+        c_sigma = d_sigma = c_c = c_1 = c_mu = chi_n = 0.0
+        if finish == FINISH_PATHS:
+            total = 0.0
+            for k in range(n_samples):
+                total += weights[s, k] ** 2
+            mu_eff = 1.0 / total
+            n = float(n_params)
+            c_sigma = (mu_eff + 2.0) / (n + mu_eff + 5.0)
+            d_sigma = (
+                1.0 + 2.0 * max(0.0, math.sqrt((mu_eff - 1.0) / (n + 1.0)) - 1.0) + c_sigma
+            )
+            c_c = (4.0 + mu_eff / n) / (n + 4.0 + 2.0 * mu_eff / n)
+            c_1 = 2.0 / ((n + 1.3) ** 2 + mu_eff)
+            c_mu = min(1.0 - c_1, 2.0 * (mu_eff - 2.0 + 1.0 / mu_eff) / ((n + 2.0) ** 2 + mu_eff))
+            chi_n = math.sqrt(n) * (1.0 - 1.0 / (4.0 * n) + 1.0 / (21.0 * n * n))
         for m in range(n_dims):
             for k in range(n_samples):
                 for b in range(n_params):
@@ -206,8 +429,11 @@ def pi2cma_kernel(
                 acc6[a] = 0.0
             for a in range(n_params):
                 for b in range(n_params):
-                    raw_covar[s, m, a, b] = 0.0
-            for i in range(n_steps):
+                    raw[a, b] = 0.0
+            if n_params == 3:
+                _dim3(s, m, covar, probabilities, basis, t_weights, eps, floor, cap, bounded,
+                      sigma_s, step, acc6)
+            for i in range(n_steps if n_params != 3 else 0):
                 # mean (line 22): δθ_i = Σ g (gᵀ Σ_k P ε_k) / (gᵀ Σ g)
                 for b in range(n_params):
                     weighted[b] = 0.0
@@ -229,53 +455,165 @@ def pi2cma_kernel(
                     step[b] += metric[b] * coefficient
                 # covariance (lines 23–24), averaged with T_i (line 28)
                 if n_params == 3:
-                    for a in range(6):
-                        entries[a] = 0.0
+                    e00 = e11 = e22 = e01 = e02 = e12 = 0.0
                     for k in range(n_samples):
                         pk = probabilities[s, k, i]
-                        e0, e1, e2 = eps[k, 0], eps[k, 1], eps[k, 2]
-                        entries[0] += pk * e0 * e0
-                        entries[1] += pk * e1 * e1
-                        entries[2] += pk * e2 * e2
-                        entries[3] += pk * e0 * e1
-                        entries[4] += pk * e0 * e2
-                        entries[5] += pk * e1 * e2
+                        x0 = eps[k, 0]
+                        x1 = eps[k, 1]
+                        x2 = eps[k, 2]
+                        e00 += pk * x0 * x0
+                        e11 += pk * x1 * x1
+                        e22 += pk * x2 * x2
+                        e01 += pk * x0 * x1
+                        e02 += pk * x0 * x2
+                        e12 += pk * x1 * x2
                     if bounded:
-                        if not clamp3(entries, floor, cap, clamped):
-                            for a in range(3):
-                                sigma[a, a] = entries[a]
-                            sigma[0, 1] = sigma[1, 0] = entries[3]
-                            sigma[0, 2] = sigma[2, 0] = entries[4]
-                            sigma[1, 2] = sigma[2, 1] = entries[5]
-                            fixed = _bound_eigh(sigma, floor, cap)
-                            for a in range(6):
-                                clamped[a] = fixed[_ROWS[a], _COLS[a]]
-                    else:
-                        for a in range(6):
-                            clamped[a] = entries[a]
-                    for a in range(6):
-                        acc6[a] += t_weights[i] * clamped[a]
+                        e00, e11, e22, e01, e02, e12 = _bound3(
+                            e00, e11, e22, e01, e02, e12, floor, cap, sigma_s
+                        )
+                    w = t_weights[i]
+                    acc6[0] += w * e00
+                    acc6[1] += w * e11
+                    acc6[2] += w * e22
+                    acc6[3] += w * e01
+                    acc6[4] += w * e02
+                    acc6[5] += w * e12
                 else:
                     for a in range(n_params):
                         for b in range(n_params):
-                            sigma[a, b] = 0.0
+                            sigma_s[a, b] = 0.0
                     for k in range(n_samples):
                         pk = probabilities[s, k, i]
                         for a in range(n_params):
                             for b in range(n_params):
-                                sigma[a, b] += pk * eps[k, a] * eps[k, b]
+                                sigma_s[a, b] += pk * eps[k, a] * eps[k, b]
                     if bounded:
-                        sigma_b = _bound_eigh(sigma, floor, cap)
+                        sigma_b = _bound_eigh(sigma_s, floor, cap)
                     else:
-                        sigma_b = sigma.copy()
+                        sigma_b = sigma_s.copy()
                     for a in range(n_params):
                         for b in range(n_params):
-                            raw_covar[s, m, a, b] += t_weights[i] * sigma_b[a, b]
+                            raw[a, b] += t_weights[i] * sigma_b[a, b]
             for b in range(n_params):
                 new_mean[s, m, b] = mean[s, m, b] + step[b]
             if n_params == 3:
-                for a in range(3):
-                    raw_covar[s, m, a, a] = acc6[a]
-                raw_covar[s, m, 0, 1] = raw_covar[s, m, 1, 0] = acc6[3]
-                raw_covar[s, m, 0, 2] = raw_covar[s, m, 2, 0] = acc6[4]
-                raw_covar[s, m, 1, 2] = raw_covar[s, m, 2, 1] = acc6[5]
+                for a in range(6):
+                    raw[_ROWS[a], _COLS[a]] = acc6[a]
+                    raw[_COLS[a], _ROWS[a]] = acc6[a]
+            # ---- finish_covariance (ALGORITHM.md §§7–8)
+            if finish == FINISH_PATHS:
+                sig = sigma[s, m]
+                sigma2 = sig * sig
+                for b in range(n_params):
+                    y_w[b] = step[b] / sig  # eq (41), step = θ_new − θ_old
+                # C^{-1/2} y_w with C = covar / σ² (eq 43)
+                ok = False
+                if n_params == 3:
+                    c = covar[s, m]
+                    ok, i00, i11, i22, i01, i02, i12 = inverse_sqrt3(
+                        c[0, 0] / sigma2, c[1, 1] / sigma2, c[2, 2] / sigma2,
+                        c[0, 1] / sigma2, c[0, 2] / sigma2, c[1, 2] / sigma2,
+                    )
+                    if ok:
+                        whitened[0] = i00 * y_w[0] + i01 * y_w[1] + i02 * y_w[2]
+                        whitened[1] = i01 * y_w[0] + i11 * y_w[1] + i12 * y_w[2]
+                        whitened[2] = i02 * y_w[0] + i12 * y_w[1] + i22 * y_w[2]
+                if not ok:
+                    inv = _inverse_sqrt_eigh(covar[s, m] / sigma2)
+                    for a in range(n_params):
+                        total = 0.0
+                        for b in range(n_params):
+                            total += inv[a, b] * y_w[b]
+                        whitened[a] = total
+                gain_sigma = math.sqrt(c_sigma * (2.0 - c_sigma) * mu_eff)
+                norm2 = 0.0
+                for b in range(n_params):
+                    value = (1.0 - c_sigma) * path_sigma[s, m, b] + gain_sigma * whitened[b]
+                    new_path_sigma[s, m, b] = value
+                    norm2 += value * value
+                norm_sigma = math.sqrt(norm2)
+                threshold = (1.4 + 2.0 / (n_params + 1.0)) * chi_n
+                h_sigma = (
+                    1.0
+                    if norm_sigma / math.sqrt(1.0 - (1.0 - c_sigma) ** (2 * (generation + 1)))
+                    < threshold
+                    else 0.0
+                )
+                gain_c = h_sigma * math.sqrt(c_c * (2.0 - c_c) * mu_eff)
+                for b in range(n_params):
+                    new_path_c[s, m, b] = (1.0 - c_c) * path_c[s, m, b] + gain_c * y_w[b]
+                delta_h = (1.0 - h_sigma) * c_c * (2.0 - c_c)
+                sig_new = sig * math.exp((c_sigma / d_sigma) * (norm_sigma / chi_n - 1.0))
+                new_sigma[s, m] = sig_new
+                scale_new = sig_new * sig_new
+                for a in range(n_params):  # eq (47) with Σ w = 1, then σ'² C'
+                    for b in range(a, n_params):
+                        normalized = covar[s, m, a, b] / sigma2
+                        rank_one = new_path_c[s, m, a] * new_path_c[s, m, b]
+                        value = (
+                            (1.0 - c_1 - c_mu) * normalized
+                            + c_1 * (rank_one + delta_h * normalized)
+                            + c_mu * (raw[a, b] / sigma2)
+                        )
+                        raw[a, b] = raw[b, a] = scale_new * value
+            if finish != FINISH_NONE and has_bounds and (finish == FINISH_PATHS or not bounded):
+                if n_params == 3:
+                    o0, o1, o2, o3, o4, o5 = _bound3(
+                        raw[0, 0], raw[1, 1], raw[2, 2],
+                        0.5 * (raw[0, 1] + raw[1, 0]),
+                        0.5 * (raw[0, 2] + raw[2, 0]),
+                        0.5 * (raw[1, 2] + raw[2, 1]),
+                        floor, cap, sigma_s,
+                    )
+                    raw[0, 0], raw[1, 1], raw[2, 2] = o0, o1, o2
+                    raw[0, 1] = raw[1, 0] = o3
+                    raw[0, 2] = raw[2, 0] = o4
+                    raw[1, 2] = raw[2, 1] = o5
+                else:
+                    bounded_raw = _bound_eigh(raw, floor, cap)
+                    for a in range(n_params):
+                        for b in range(n_params):
+                            raw[a, b] = bounded_raw[a, b]
+            if finish != FINISH_NONE and learning_rate < 1.0:
+                for a in range(n_params):
+                    for b in range(n_params):
+                        raw[a, b] = (
+                            (1.0 - learning_rate) * covar[s, m, a, b] + learning_rate * raw[a, b]
+                        )
+            for a in range(n_params):
+                for b in range(n_params):
+                    if finish == FINISH_NONE:
+                        new_covar[s, m, a, b] = raw[a, b]
+                    else:
+                        new_covar[s, m, a, b] = 0.5 * (raw[a, b] + raw[b, a])  # symmetrize
+
+
+
+
+@njit(cache=True, fastmath=False)
+def pi2cma_kernel(
+    mean: np.ndarray, covar: np.ndarray, samples: np.ndarray, costs: np.ndarray,
+    basis: np.ndarray, eliteness: float, floor: float, cap: float, bounded: bool, finish: int,
+    learning_rate: float, sigma: np.ndarray, path_sigma: np.ndarray, path_c: np.ndarray,
+    generation: int, new_mean: np.ndarray, new_covar: np.ndarray, probabilities: np.ndarray,
+    weights: np.ndarray, new_sigma: np.ndarray, new_path_sigma: np.ndarray,
+    new_path_c: np.ndarray,
+) -> None:
+    """One per-time-step update of S sessions (Alg. 1 lines 14–28) into the out arrays.
+
+    Arguments: mean (S, M, B), covar (S, M, B, B), samples (S, K, M, B), costs (S, K, N),
+    basis (N, B), eliteness h, floor/cap (±inf when absent), bounded, finish, learning_rate,
+    sigma (S, M), path_sigma and path_c (S, M, B), generation; out: new_mean (S, M, B),
+    new_covar (S, M, B, B), probabilities (S, K, N), weights (S, K), new_sigma (S, M),
+    new_path_sigma and new_path_c (S, M, B).  ``bounded``: boundcovar into [floor, cap] per
+    time step.  ``finish``: FINISH_NONE — ``new_covar`` is the raw T-averaged estimate;
+    FINISH_PLAIN — the final covariance of ``covar_update="adapt"`` without paths (bound after
+    averaging if not ``bounded``, learning rate); FINISH_PATHS — the same with the evolution
+    paths (tutorial eqs 41–47 as in :func:`pi2cma.core.paths.cumulate`).
+    """
+    for s in range(samples.shape[0]):
+        _session(
+            s, mean, covar, samples, costs, basis, eliteness, floor, cap, bounded, finish,
+            learning_rate, sigma, path_sigma, path_c, generation, new_mean, new_covar,
+            probabilities, weights, new_sigma, new_path_sigma, new_path_c,
+        )

@@ -4,8 +4,9 @@
 update of :mod:`pi2cma.core._numba_kernels` (the ``numba`` extra); numba is imported only when
 that kernel is first used, and compiled code is cached on disk.  The numba kernel covers
 per-time-step updates with ``pi2`` weighting, ``covar`` projection, ``linear`` temporal weights
-and absolute bounds (per step or after averaging), without ``diagonal``; the learning rate,
-evolution paths and ``fixed``/``decay`` covariance updates are shared numpy code.  Anything
+and absolute bounds (per step or after averaging), without ``diagonal``; with
+``covar_update="adapt"`` the learning rate and evolution paths are compiled too (one call per
+update), ``fixed``/``decay`` use the shared numpy ``finish_covariance``.  Anything
 else raises ``ValueError`` rather than silently running another kernel.
 """
 
@@ -81,7 +82,9 @@ def _numba_update(
     config: UpdateConfig,
     paths: PathState | None,
 ) -> tuple[FloatArray, FloatArray, UpdateInfo]:
-    from ._numba_kernels import pi2cma_kernel
+    """One fused compiled call: probabilities, mean, per-step bounded covariances and, for
+    ``covar_update="adapt"``, the whole tail of ``finish_covariance`` (paths included)."""
+    from ._numba_kernels import FINISH_NONE, FINISH_PATHS, FINISH_PLAIN, pi2cma_kernel
 
     n_dims, n_params = mean.shape[-2:]
     n_samples, n_steps = costs.shape[-2:]
@@ -89,9 +92,7 @@ def _numba_update(
     c4 = np.ascontiguousarray(covar.reshape(-1, n_dims, n_params, n_params))
     s4 = np.ascontiguousarray(samples.reshape(-1, n_samples, n_dims, n_params))
     k3 = np.ascontiguousarray(costs.reshape(-1, n_samples, n_steps))
-    new_mean = np.empty_like(m3)
-    raw_covar = np.empty_like(c4)
-    probabilities = np.empty_like(k3)
+    n_flat = m3.shape[0]
     eliteness = (
         default_eliteness("pi2", n_samples) if config.eliteness is None else config.eliteness
     )
@@ -102,19 +103,58 @@ def _numba_update(
     )
     floor = -math.inf if config.covar_min is None else float(config.covar_min)
     cap = math.inf if config.covar_max is None else float(config.covar_max)
+    if config.covar_update != "adapt":
+        finish = FINISH_NONE
+    elif config.evolution_paths:
+        finish = FINISH_PATHS
+        if paths is None:
+            paths = PathState.initial(mean.shape[:-1], n_params)
+    else:
+        finish = FINISH_PLAIN
+    if finish == FINISH_PATHS:
+        assert paths is not None
+        sigma = np.ascontiguousarray(paths.sigma, dtype=np.float64).reshape(n_flat, n_dims)
+        path_sigma = np.ascontiguousarray(paths.path_sigma, dtype=np.float64).reshape(m3.shape)
+        path_c = np.ascontiguousarray(paths.path_c, dtype=np.float64).reshape(m3.shape)
+        generation = int(paths.generation)
+    else:
+        sigma = np.ones((n_flat, n_dims))
+        path_sigma = path_c = np.zeros_like(m3)
+        generation = 0
+    new_mean = np.empty_like(m3)
+    new_covar = np.empty_like(c4)
+    probabilities = np.empty_like(k3)
+    weights = np.empty((n_flat, n_samples))
+    new_sigma = np.empty_like(sigma)
+    new_path_sigma = np.empty_like(m3)
+    new_path_c = np.empty_like(m3)
     pi2cma_kernel(
         m3, c4, s4, k3, np.ascontiguousarray(basis, dtype=np.float64), float(eliteness),
-        floor, cap, bounded, new_mean, raw_covar, probabilities,
+        floor, cap, bounded, finish, float(config.learning_rate),
+        sigma, path_sigma, path_c, generation,
+        new_mean, new_covar, probabilities, weights, new_sigma, new_path_sigma, new_path_c,
     )
     new_mean_b = new_mean.reshape(mean.shape)
-    raw_b = raw_covar.reshape(covar.shape)
     probs_b = probabilities.reshape(costs.shape)
+    weights_b = weights.reshape(costs.shape[:-1])
     time_weights = linear_time_weights(n_steps)
-    weights = probs_b @ time_weights  # P̄_k
-    new_covar, new_paths = finish_covariance(
-        mean, covar, new_mean_b, raw_b, weights, config, paths, bounded
-    )
-    return new_mean_b, new_covar, UpdateInfo(probs_b, weights, time_weights, new_paths)
+    new_paths: PathState | None = None
+    if finish == FINISH_NONE:
+        new_covar_b, new_paths = finish_covariance(
+            mean, covar, new_mean_b, new_covar.reshape(covar.shape), weights_b, config, paths,
+            bounded,
+        )
+    else:
+        new_covar_b = new_covar.reshape(covar.shape)
+        if finish == FINISH_PATHS:
+            assert paths is not None
+            new_paths = PathState(
+                new_sigma.reshape(paths.sigma.shape),
+                new_path_sigma.reshape(mean.shape),
+                new_path_c.reshape(mean.shape),
+                generation + 1,
+            )
+    return new_mean_b, new_covar_b, UpdateInfo(probs_b, weights_b, time_weights, new_paths)
 
 
 def update_unchecked_with_kernel(

@@ -57,11 +57,31 @@ class PathConstants:
         return cls(c_sigma, d_sigma, c_c, c_1, c_mu, float(chi_n))
 
 
-def inverse_sqrt(matrix: FloatArray) -> FloatArray:
-    """C^{-1/2} of each symmetric positive definite (B, B) block."""
+def inverse_sqrt_eigh(matrix: FloatArray) -> FloatArray:
+    """C^{-1/2} of each symmetric positive definite (B, B) block by eigh (the reference)."""
     eigenvalues, eigenvectors = np.linalg.eigh(0.5 * (matrix + np.swapaxes(matrix, -1, -2)))
     inv_sqrt = 1.0 / np.sqrt(np.maximum(eigenvalues, 1e-300))
     return (eigenvectors * inv_sqrt[..., None, :]) @ np.swapaxes(eigenvectors, -1, -2)
+
+
+def inverse_sqrt(matrix: FloatArray) -> FloatArray:
+    """C^{-1/2} of each symmetric positive definite (B, B) block: (..., B, B) → same.
+
+    3 × 3 blocks use the closed form :func:`~pi2cma.core._clamp3.inverse_sqrt3_entries`
+    (eigh for blocks with condition number above its limit); others, and any block it does
+    not take, :func:`inverse_sqrt_eigh`.  Both agree to ≤ 1e-12 of the result's scale.
+    """
+    if matrix.shape[-2:] != (3, 3):
+        return inverse_sqrt_eigh(matrix)
+    from ._clamp3 import from_entries, inverse_sqrt3_entries, to_entries
+
+    out, ok = inverse_sqrt3_entries(to_entries(matrix))
+    result = from_entries(out).reshape(matrix.shape)
+    if not ok.all():
+        flat = result.reshape(-1, 3, 3)
+        hard = np.flatnonzero(~ok)
+        flat[hard] = inverse_sqrt_eigh(matrix.reshape(-1, 3, 3)[hard])
+    return result
 
 
 def cumulate(
