@@ -6,7 +6,9 @@ The protocol is Appendix B: S = 10 sessions × U = 300 updates of the 10-joint r
 K = 10 rollouts per update plus the noise-free evaluation rollout, per-step boundcovar,
 vectorised over sessions.  It is driven here with the pure functions (sampling, rollout,
 update, exploration), so that the same loop runs with every kernel; the library's own runner
-(`pi2cma.runner.run_sessions`, numpy) is timed too.  The loop twin is far too slow for 300
+(`pi2cma.runner.run_sessions`, numpy) is timed too.  The numba path also uses the compiled
+rollout and sampling of `pi2cma.tasks._reaching_numba` (same numbers to ≤ 1e-12).
+The loop twin is far too slow for 300
 updates: its protocol time is the time of ``--twin-updates`` updates scaled to U (stated so).
 All ratios are measured in the same run.  Steady state = best of ``--repeat`` runs.
 """
