@@ -41,7 +41,7 @@ import numpy as np
 
 from ._validation import FloatArray, as_float_array, require_finite, require_positive, require_spd
 from .covariance import bound_covar, exploration_magnitude, symmetrize
-from .optimizer import RngLike, make_generators
+from .optimizer import RngLike, generator_states, generators_from_states, make_generators
 from .paths import PathConstants
 from .update import UpdateInfo
 
@@ -493,8 +493,7 @@ class CMAES:
             "path_sigma": self._path_sigma.copy(),
             "path_c": self._path_c.copy(),
             "generation": self._generation,
-            "rng": [g.bit_generator.state for g in self._generators],
-            "bit_generator": [type(g.bit_generator).__name__ for g in self._generators],
+            **generator_states(self._generators),
         }
 
     @classmethod
@@ -517,12 +516,7 @@ class CMAES:
             opt._path_sigma = np.array(state["path_sigma"], dtype=float)
             opt._path_c = np.array(state["path_c"], dtype=float)
             opt._generation = int(state["generation"])
-            generators = []
-            for name, rng_state in zip(state["bit_generator"], state["rng"], strict=True):
-                bit_generator = getattr(np.random, str(name))()
-                bit_generator.state = rng_state
-                generators.append(np.random.Generator(bit_generator))
-            opt._generators = generators
+            opt._generators = generators_from_states(state)
         except (KeyError, TypeError, AttributeError) as error:
             raise ValueError(f"state is not a complete CMAES state: {error!r}") from error
         dist_shape = (*opt._batch_shape, opt._n_dists)

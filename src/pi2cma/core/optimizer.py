@@ -61,6 +61,24 @@ def _one_generator(rng: Any) -> np.random.Generator:
     raise TypeError(f"rng must be an int seed, a SeedSequence or a numpy Generator, got {rng!r}")
 
 
+def generator_states(generators: Sequence[np.random.Generator]) -> dict[str, list[Any]]:
+    """The exact states of ``generators`` (JSON-able), for an optimizer's ``state``."""
+    return {
+        "rng": [g.bit_generator.state for g in generators],
+        "bit_generator": [type(g.bit_generator).__name__ for g in generators],
+    }
+
+
+def generators_from_states(state: dict[str, Any]) -> list[np.random.Generator]:
+    """Rebuild the generators saved by :func:`generator_states` (same next numbers)."""
+    generators = []
+    for name, rng_state in zip(state["bit_generator"], state["rng"], strict=True):
+        bit_generator = getattr(np.random, str(name))()
+        bit_generator.state = rng_state
+        generators.append(np.random.Generator(bit_generator))
+    return generators
+
+
 def initial_covariance(
     covar: Any, batch_shape: tuple[int, ...], n_dims: int, n_params: int
 ) -> FloatArray:
@@ -327,8 +345,7 @@ class Optimizer:
             "mean": self._mean.copy(),
             "covar": self._covar.copy(),
             "basis": None if self._basis is None else self._basis.copy(),
-            "rng": [g.bit_generator.state for g in self._generators],
-            "bit_generator": [type(g.bit_generator).__name__ for g in self._generators],
+            **generator_states(self._generators),
             "paths": paths,
             "n_updates": self._n_updates,
             "nonfinite": self._nonfinite,
@@ -348,12 +365,7 @@ class Optimizer:
             opt._basis = None if state["basis"] is None else np.array(state["basis"], dtype=float)
             opt._n_samples = int(state["n_samples"])
             opt._first_is_mean = bool(state["first_is_mean"])
-            generators = []
-            for name, rng_state in zip(state["bit_generator"], state["rng"], strict=True):
-                bit_generator = getattr(np.random, str(name))()
-                bit_generator.state = rng_state
-                generators.append(np.random.Generator(bit_generator))
-            opt._generators = generators
+            opt._generators = generators_from_states(state)
             paths = state["paths"]
             opt._paths = None
             if paths is not None:

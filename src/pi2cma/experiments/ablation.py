@@ -17,7 +17,6 @@ optimizer.  Every variant runs the same sessions (the same seeds).
 from __future__ import annotations
 
 import csv
-import json
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -30,6 +29,7 @@ from ..analysis.claims import Claim, reaching_claims
 from ..runner import run_sessions
 from ..tasks.reaching import ReachingArm
 from .config import ExperimentConfig, load_config, parse_config
+from .outputs import write_summary
 from .toml_io import ConfigError
 
 __all__ = [
@@ -294,14 +294,5 @@ def write_ablation(result: AblationResult, out: str | Path) -> Path:
             for r in result.results
         ],
     }
-    text = json.dumps(summary, indent=2, default=_json_default)
-    (out_dir / "summary.json").write_text(text + "\n", encoding="utf-8")
+    write_summary(out_dir, summary)
     return out_dir
-
-
-def _json_default(value: Any) -> Any:
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    raise TypeError(f"cannot write {type(value).__name__} to JSON")

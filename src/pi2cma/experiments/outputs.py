@@ -30,11 +30,12 @@ def write_history(out_dir: Path, history: dict[str, np.ndarray]) -> Path:
 
 def write_summary(out_dir: Path, summary: dict[str, Any]) -> Path:
     path = out_dir / SUMMARY_FILE
-    path.write_text(json.dumps(summary, indent=2, default=_json_default) + "\n", encoding="utf-8")
+    path.write_text(json.dumps(summary, indent=2, default=json_default) + "\n", encoding="utf-8")
     return path
 
 
-def _json_default(value: Any) -> Any:
+def json_default(value: Any) -> Any:
+    """``json.dumps(default=...)`` for numpy scalars and arrays."""
     if isinstance(value, np.generic):
         return value.item()
     if isinstance(value, np.ndarray):
