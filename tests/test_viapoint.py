@@ -8,7 +8,8 @@ import pytest
 import pi2cma
 from pi2cma.policies.dmp import DMP, reference_trajectory
 from pi2cma.tasks.base import Task
-from pi2cma.tasks.viapoint import ViaPoint, ViaPointArm, planar_end_effector
+from pi2cma.tasks.reaching import end_effector
+from pi2cma.tasks.viapoint import ViaPoint, ViaPointArm
 
 
 def unit_responses(task: ViaPoint) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -81,7 +82,7 @@ def test_costs_are_the_documented_quadratic() -> None:
 def test_arm_kinematics_and_costs() -> None:
     lengths = np.full(2, 0.5)
     np.testing.assert_allclose(
-        planar_end_effector(np.array([np.pi / 2, -np.pi / 2]), lengths), [0.5, 0.5], atol=1e-15
+        end_effector(np.array([np.pi / 2, -np.pi / 2]), lengths), [0.5, 0.5], atol=1e-15
     )
     arm = ViaPointArm(n_joints=10)
     np.testing.assert_allclose(arm.via_position(np.zeros(10)), [1.0, 0.0], atol=1e-15)

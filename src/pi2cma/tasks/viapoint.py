@@ -38,6 +38,7 @@ import numpy as np
 
 from ..core._validation import FloatArray, as_float_array, require_finite, require_positive
 from .base import RolloutResult
+from .reaching import end_effector
 
 __all__ = ["TrajectoryGenerator", "ViaPoint", "ViaPointArm"]
 
@@ -243,12 +244,6 @@ class ViaPoint(_ViaPointBase):
         return positions
 
 
-def planar_end_effector(angles: FloatArray, lengths: FloatArray) -> FloatArray:
-    """End effector of a planar arm with relative joint angles: (..., M) → (..., 2)."""
-    absolute = np.cumsum(angles, axis=-1)
-    return np.stack([np.cos(absolute) @ lengths, np.sin(absolute) @ lengths], axis=-1)
-
-
 class ViaPointArm(_ViaPointBase):
     """An M-joint planar arm's end effector must pass through ``via_point`` at ``via_time``.
 
@@ -311,4 +306,4 @@ class ViaPointArm(_ViaPointBase):
 
     def via_position(self, positions: FloatArray) -> FloatArray:
         """End-effector position x of joint angles (..., M) → (..., 2)."""
-        return planar_end_effector(positions, self.lengths)
+        return end_effector(positions, self.lengths)
