@@ -1,22 +1,27 @@
 """Benchmark: the reaching paper protocol and a single ``tell``, numpy vs numba vs the loop twin.
 
-    python benchmarks/bench_reaching.py [--config paper|literal] [--repeat 3] [--twin-updates 5]
+    python benchmarks/bench_reaching.py [--config paper|literal] [--repeat 5] [--twin-updates 5]
 
 The protocol is Appendix B: S = 10 sessions × U = 300 updates of the 10-joint reaching arm,
 K = 10 rollouts per update plus the noise-free evaluation rollout, per-step boundcovar,
 vectorised over sessions.  It is driven here with the pure functions (sampling, rollout,
-update, exploration), so that the same loop runs with every kernel; the library's own runner
-(`pi2cma.runner.run_sessions`, numpy) is timed too.  The numba path also uses the compiled
+update, exploration), so that the same loop runs with every kernel.  The numba path also uses
+the compiled
 rollout and sampling of `pi2cma.tasks._reaching_numba` (same numbers to ≤ 1e-12).
 The loop twin is far too slow for 300
 updates: its protocol time is the time of ``--twin-updates`` updates scaled to U (stated so).
-All ratios are measured in the same run.  Steady state = best of ``--repeat`` runs.
+All ratios are measured in the same run.  Steady state = best of ``--repeat`` runs after a
+warm-up; the load average is printed so that readers can judge the machine.  The exploration
+record (largest eigenvalue of every block) is eigvalsh for numpy and the compiled Newton
+``exploration3`` for numba; the noise is one ``standard_normal`` per session Generator, as
+``Optimizer.ask`` draws it (same numbers).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib.util
+import os
 import sys
 import time
 from collections.abc import Callable
@@ -25,12 +30,12 @@ from typing import Any
 
 import numpy as np
 
+from pi2cma.core.covariance import exploration_magnitude
 from pi2cma.core.kernels import available_kernels, update_unchecked_with_kernel
 from pi2cma.core.paths import PathState
 from pi2cma.core.reference import reference_update
 from pi2cma.core.update import update_unchecked
 from pi2cma.experiments.config import load_config
-from pi2cma.runner import run_sessions
 
 
 def _twin_update(mean: np.ndarray, covar: np.ndarray, samples: np.ndarray, costs: np.ndarray,
@@ -63,6 +68,18 @@ def _numpy_sample(mean: np.ndarray, covar: np.ndarray, noise: np.ndarray) -> np.
                                                 noise))
 
 
+def _numpy_exploration(covar: np.ndarray) -> np.ndarray:
+    return np.asarray(exploration_magnitude(covar))
+
+
+def _numba_exploration(covar: np.ndarray) -> np.ndarray:
+    from pi2cma.core._numba_kernels import exploration3
+
+    out = np.empty(covar.shape[:-2])
+    exploration3(np.ascontiguousarray(covar).reshape(-1, 3, 3), out.reshape(-1))
+    return out
+
+
 def make_updater(kernel: str) -> Callable[..., tuple[Any, ...]]:
     if kernel == "twin":
         return _twin_update
@@ -92,25 +109,32 @@ def protocol(experiment: Any, kernel: str, n_updates: int) -> tuple[float, np.nd
     paths = PathState.initial(mean.shape[:-1], mean.shape[-1]) if config.evolution_paths else None
     update = make_updater(kernel)
     rollout, draw = _numpy_rollout, _numpy_sample
-    if kernel == "numba":  # the compiled rollout and sampling of pi2cma.tasks._reaching_numba
+    exploration = _numpy_exploration
+    if kernel == "numba":  # the compiled rollout, sampling and exploration record
         from pi2cma.tasks._reaching_numba import rollout_costs, sample
 
-        rollout, draw = rollout_costs, sample
+        rollout, draw, exploration = rollout_costs, sample, _numba_exploration
     curve = np.empty((n_sessions, n_updates))
+    # one standard_normal((K, M, B)) per session Generator, as Optimizer.ask (same numbers),
+    # written in place instead of stacked
+    noise = np.empty((n_sessions, n_samples, *mean.shape[1:]))
     start = time.perf_counter()
     for u in range(n_updates):
         goal = schedule(u)
         curve[:, u] = rollout(task, mean[:, None], goal).sum(axis=-1)[:, 0]
-        noise = np.stack([g.standard_normal((n_samples, *mean.shape[1:])) for g in generators])
+        for s, generator in enumerate(generators):
+            generator.standard_normal(out=noise[s])
         samples = draw(mean, covar, noise)
         costs = rollout(task, samples, goal)
-        np.linalg.eigvalsh(covar)  # the exploration record of the runner
+        exploration(covar)  # the exploration record of the runner (largest eigenvalue)
         mean, covar, paths = update(mean, covar, samples, costs, basis, config, paths)
     return time.perf_counter() - start, curve
 
 
-def single_tell(experiment: Any, kernel: str, repeat: int) -> float:
-    """Seconds per update on a state taken after 20 updates of one protocol run (best of)."""
+def single_tell(experiment: Any, kernel: str, repeat: int) -> tuple[float, float]:
+    """Seconds per update on a state taken after 20 updates of one protocol run (best of), and
+    the agreement with numpy ``update_unchecked`` (max |Δ mean|, max |Δ covar| / max |covar|;
+    the twin per session, paths included)."""
     task = experiment.build_task()
     factory = experiment.optimizer_factory(task)
     seeds = np.random.SeedSequence(experiment.seed).spawn(experiment.sessions)
@@ -131,13 +155,11 @@ def single_tell(experiment: Any, kernel: str, repeat: int) -> float:
         for _ in range(loops):
             update(*args)
         best = min(best, (time.perf_counter() - start) / loops)
-    if kernel != "twin":
-        reference = update_unchecked(*args)
-        result = update(*args)
-        error = max(float(np.abs(result[0] - reference[0]).max()),
-                    float(np.abs(result[1] - reference[1]).max()) / np.abs(reference[1]).max())
-        print(f"  {kernel:>5}: single-tell agreement with numpy: {error:.1e}")
-    return float(best)
+    reference = update_unchecked(*args)
+    result = update(*args)
+    error = max(float(np.abs(result[0] - reference[0]).max()),
+                float(np.abs(result[1] - reference[1]).max()) / np.abs(reference[1]).max())
+    return float(best), error
 
 
 def _numba_first_call(experiment: Any) -> tuple[float, bool]:
@@ -151,27 +173,35 @@ def _numba_first_call(experiment: Any) -> tuple[float, bool]:
     return time.perf_counter() - start, cached
 
 
+def _row(name: str, seconds: float, twin: float, target: float | None) -> str:
+    unit = f"{seconds:9.3f} s " if seconds >= 0.1 else f"{seconds * 1e3:9.3f} ms"
+    ratio = f"{twin / seconds:8.0f}x"
+    goal = "—" if target is None else f"<= {target:g} s"
+    met = "—" if target is None else ("yes" if seconds <= target else "NO")
+    return f"  {name:<34} {unit}  {ratio}  {goal:>9}  {met:>4}"
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--config", default="paper", help="reaching configuration (paper, literal)")
-    parser.add_argument("--repeat", type=int, default=3, help="runs per timing (best is kept)")
+    parser.add_argument("--repeat", type=int, default=5, help="runs per timing (best is kept)")
     parser.add_argument("--twin-updates", type=int, default=5,
                         help="updates of the loop twin, scaled to the full protocol")
     args = parser.parse_args(argv)
     experiment = load_config(args.config, "reaching")
     n_updates = experiment.updates
     kernels = ["numpy", *(["numba"] if "numba" in available_kernels() else [])]
-    print(f"reaching protocol '{args.config}': {experiment.sessions} sessions x {n_updates} "
-          f"updates, K = {experiment.optimizer['n_samples']}, rollouts included")
-
+    load_before = os.getloadavg()
+    first_call = ""
     if "numba" in kernels:
         seconds, cached = _numba_first_call(experiment)
-        print(f"numba first call (import + {'cache load' if cached else 'compilation'}): "
-              f"{seconds:.2f} s")
+        first_call = (f"numba first call (import + {'cache load' if cached else 'compilation'}): "
+                      f"{seconds:.2f} s")
 
     times: dict[str, float] = {}
     curves: dict[str, np.ndarray] = {}
     for kernel in kernels:
+        protocol(experiment, kernel, 5)  # warm-up
         best = np.inf
         for _ in range(args.repeat):
             seconds, curves[kernel] = protocol(experiment, kernel, n_updates)
@@ -179,32 +209,33 @@ def main(argv: list[str] | None = None) -> int:
         times[kernel] = best
     twin_seconds, twin_curve = protocol(experiment, "twin", args.twin_updates)
     times["twin"] = twin_seconds * n_updates / args.twin_updates
-    start = time.perf_counter()
-    run_sessions(experiment.build_task(), experiment.optimizer_factory(experiment.build_task()),
-                 experiment.build_schedule(), experiment.sessions, n_updates, experiment.seed)
-    runner_seconds = time.perf_counter() - start
-
-    print(f"\nfull protocol (steady state, best of {args.repeat}):")
-    for kernel in kernels:
-        print(f"  {kernel:>5}: {times[kernel]:7.3f} s   (loop twin / {kernel} = "
-              f"{times['twin'] / times[kernel]:6.0f}x)")
-    print(f"   twin: {times['twin']:7.1f} s   (measured {twin_seconds:.2f} s for "
-          f"{args.twin_updates} updates, scaled to {n_updates})")
-    print(f"  runner (pi2cma.runner.run_sessions, numpy, one run): {runner_seconds:.3f} s")
-    if "numba" in times:
-        print(f"  numpy / numba = {times['numpy'] / times['numba']:.2f}x")
-        drift = np.abs(curves["numba"] - curves["numpy"]).max() / np.abs(curves["numpy"]).max()
-        print(f"  learning curves numba vs numpy: max relative difference {drift:.1e} "
-              "over 300 chained updates")
-    early = np.abs(twin_curve - curves["numpy"][:, : args.twin_updates]).max()
-    print(f"  learning curve twin vs numpy, first {args.twin_updates} updates: max |diff| "
-          f"{early:.1e}")
-
-    print(f"\nsingle tell (S = 10 sessions, state after 20 updates, best of {args.repeat}):")
     tell = {kernel: single_tell(experiment, kernel, args.repeat) for kernel in [*kernels, "twin"]}
-    for kernel, seconds in tell.items():
-        print(f"  {kernel:>5}: {seconds * 1e3:9.3f} ms   (loop twin / {kernel} = "
-              f"{tell['twin'] / seconds:6.0f}x)")
+    load_after = os.getloadavg()
+
+    targets = {"numpy": 0.5, "numba": 0.1}
+    print(f"reaching protocol '{args.config}': {experiment.sessions} sessions x {n_updates} "
+          f"updates, K = {experiment.optimizer['n_samples']}, rollouts + exploration record "
+          f"included, per-step boundcovar; best of {args.repeat}; {os.cpu_count()} CPUs, "
+          f"load average {load_before[0]:.2f} before / {load_after[0]:.2f} after")
+    print(f"  {'':<34} {'time':>12}  {'twin/x':>9}  {'target':>9}  {'met':>4}")
+    for kernel in kernels:
+        print(_row(f"full protocol, {kernel}", times[kernel], times["twin"], targets[kernel]))
+    print(_row("full protocol, loop twin (est.)*", times["twin"], times["twin"], None))
+    for kernel in kernels:
+        print(_row(f"single tell, {kernel}", tell[kernel][0], tell["twin"][0], None))
+    print(_row("single tell, loop twin", tell["twin"][0], tell["twin"][0], None))
+    print(f"  * {args.twin_updates} twin updates measured ({twin_seconds:.2f} s), scaled to "
+          f"{n_updates}")
+    if first_call:
+        print(f"  {first_call}")
+    agreement = [f"single tell vs numpy: {k} {tell[k][1]:.1e}" for k in [*kernels[1:], "twin"]]
+    if "numba" in curves:
+        drift = np.abs(curves["numba"] - curves["numpy"]).max() / np.abs(curves["numpy"]).max()
+        agreement.append(f"learning curves numba vs numpy over {n_updates} chained updates "
+                         f"{drift:.1e} (relative)")
+    early = np.abs(twin_curve - curves["numpy"][:, : args.twin_updates]).max()
+    agreement.append(f"twin vs numpy, first {args.twin_updates} updates {early:.1e}")
+    print("  agreement: " + "; ".join(agreement))
     return 0
 
 

@@ -10,6 +10,8 @@ from hypothesis import strategies as st
 from pi2cma.core._clamp3 import (
     bound_covar3,
     clamp3_entries,
+    clamp3_trig_entries,
+    clamp_floor3_newton,
     eigenvalues3,
     from_entries,
     to_entries,
@@ -94,6 +96,46 @@ def test_closed_form_clamp_agrees_with_eigh(case: tuple[int, np.ndarray, float |
     _assert_agrees(covar, low, high)
 
 
+def _newton_fast_lanes_agree(covar: np.ndarray, floor: float) -> np.ndarray:
+    """The Newton path's own (non-fallback) lanes against eigh; returns the fallback mask."""
+    out, fallback = clamp_floor3_newton(to_entries(covar), floor)
+    slow = bound_covar_eigh(covar, floor, None).reshape(-1, 3, 3)
+    fast = from_entries(out)
+    flat = covar.reshape(-1, 3, 3)
+    scale = np.maximum(np.abs(flat).max(axis=(-1, -2)), np.abs(slow).max(axis=(-1, -2)))
+    error = np.abs(fast - slow).max(axis=(-1, -2)) / np.maximum(scale, 1e-300)
+    assert error[~fallback].max(initial=0.0) <= TOL, f"relative error {error.max():.3g}"
+    return fallback
+
+
+@settings(max_examples=300, deadline=None)
+@given(spectra())
+def test_newton_clamp_fast_lanes_agree_with_eigh(case: tuple[int, np.ndarray, float | None,
+                                                             float | None]) -> None:
+    """Trigonometry-free path, no fallback help: a floor, and a cap as the floor of −A."""
+    seed, values, low, high = case
+    covar = _from_spectrum(np.random.default_rng(seed + 1), values)
+    if low is not None:
+        _newton_fast_lanes_agree(covar, low)
+    if high is not None:
+        _newton_fast_lanes_agree(-covar, -high)
+
+
+@settings(max_examples=100, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), floor=st.sampled_from([1e-8, 0.1, 0.5]),
+       logscale=st.sampled_from([-12.0, 0.0, 12.0]))
+def test_newton_clamp_near_straddle(seed: int, floor: float, logscale: float) -> None:
+    """Two eigenvalues within 1e-14..1e-1 of the floor, the third anywhere; scaled 1e±12."""
+    rng = np.random.default_rng(seed)
+    n = 128
+    scale = 10.0**logscale
+    values = np.concatenate([
+        floor + 10.0 ** rng.uniform(-14, -1, size=(n, 1)) * rng.uniform(-1, 1, size=(n, 2)),
+        floor * rng.uniform(0.0, 5.0, size=(n, 1)),
+    ], axis=1) * scale
+    _newton_fast_lanes_agree(_from_spectrum(rng, values), floor * scale)
+
+
 @settings(max_examples=100, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), bounds=BOUNDS, n_samples=st.integers(1, 12))
 def test_probability_weighted_estimates_agree(seed: int, bounds: tuple[float | None, float | None],
@@ -114,7 +156,10 @@ def test_fast_path_is_taken_on_typical_input() -> None:
     weights = rng.dirichlet(np.full(10, 0.3), size=5000)
     covar = np.einsum("nk,nkb,nkc->nbc", weights, eps, eps)
     out, fallback = clamp3_entries(to_entries(covar), 0.1, None)
-    assert fallback.mean() < 0.01
+    assert fallback.mean() < 0.01  # left the Newton path
+    assert _newton_fast_lanes_agree(covar, 0.1).mean() < 0.01
+    _, trig_fallback = clamp3_trig_entries(to_entries(covar), 0.1, None)
+    assert trig_fallback.mean() < 0.01
     changed = np.abs(from_entries(out) - covar).max(axis=(-1, -2)) > 1e-3
     assert changed.mean() > 0.5  # the bound is active on most of them
     # and hard cases do go to eigh

@@ -8,8 +8,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pi2cma import UpdateConfig, update
-from pi2cma.core._clamp3 import clamp3_entries
-from pi2cma.core._numba_kernels import clamp3
+from pi2cma.core._clamp3 import clamp3_trig_entries, clamp_floor3_newton, from_entries
+from pi2cma.core._numba_kernels import clamp3, clamp_floor3, exploration3
+from pi2cma.core.covariance import bound_covar_eigh
 from pi2cma.core.kernels import (
     available_kernels,
     check_kernel,
@@ -80,10 +81,70 @@ def test_scalar_clamp_matches_vectorised(seed: int, gap: float) -> None:
                         covar[1, 2]])
     out = np.empty(6)
     ok = clamp3(entries, 0.1, np.inf, out)
-    expected, fallback = clamp3_entries(entries[:, None].copy(), 0.1, None)
+    expected, fallback = clamp3_trig_entries(entries[:, None].copy(), 0.1, None)
     assert ok == (not fallback[0])
     if ok:
         np.testing.assert_allclose(out, expected[:, 0], rtol=0, atol=1e-15)
+    # the trigonometry-free Newton clamp: same decision and numbers as the numpy version
+    ok_newton, *newton = clamp_floor3(*entries, 0.1)
+    expected, fallback = clamp_floor3_newton(entries[:, None].copy(), 0.1)
+    assert ok_newton == (not fallback[0])
+    if ok_newton:
+        np.testing.assert_allclose(newton, expected[:, 0], rtol=0, atol=1e-15)
+        reference = bound_covar_eigh(covar, 0.1, None)
+        np.testing.assert_allclose(from_entries(np.array(newton)), reference, rtol=0,
+                                   atol=TOL * np.abs(reference).max())
+
+
+@settings(max_examples=100, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), floor=st.sampled_from([1e-8, 0.1, 1.0]),
+       kind=st.sampled_from(["random", "degenerate", "straddle", "rank_deficient", "scaled"]))
+def test_compiled_newton_clamp_agrees_with_eigh(seed: int, floor: float, kind: str) -> None:
+    """clamp_floor3 (the vectorised loop body of the fused kernel) on the fast lanes."""
+    rng = np.random.default_rng(seed)
+    n = 64
+    values = rng.exponential(size=(n, 3))
+    if kind == "random":
+        values *= 10.0 ** rng.uniform(-3, 1, size=(n, 1))
+    elif kind == "degenerate":
+        values[:, 1] = values[:, 0]
+        values[: n // 4, 2] = values[: n // 4, 0]
+    elif kind == "straddle":
+        values[:, :2] = floor + 10.0 ** rng.uniform(-14, -1, size=(n, 1)) * rng.uniform(
+            -1, 1, size=(n, 2))
+    elif kind == "rank_deficient":
+        values[:, 1:] = 0.0
+    else:
+        values *= 10.0 ** rng.uniform(-12, 12, size=(n, 1))
+    q, _ = np.linalg.qr(rng.normal(size=(n, 3, 3)))
+    covar = (q * values[:, None, :]) @ np.swapaxes(q, -1, -2)
+    reference = bound_covar_eigh(covar, floor, None)
+    for j in range(n):
+        c = covar[j]
+        ok, *entries = clamp_floor3(c[0, 0], c[1, 1], c[2, 2], c[0, 1], c[0, 2], c[1, 2], floor)
+        if ok:
+            scale = max(np.abs(c).max(), np.abs(reference[j]).max())
+            assert np.abs(from_entries(np.array(entries)) - reference[j]).max() <= TOL * scale
+
+
+@settings(max_examples=50, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), kind=st.sampled_from(["random", "pair", "iso", "scaled"]))
+def test_exploration3_matches_eigvalsh(seed: int, kind: str) -> None:
+    rng = np.random.default_rng(seed)
+    n = 40
+    values = rng.exponential(size=(n, 3))
+    if kind == "pair":  # a (near-)double largest eigenvalue: eigvalsh fallback
+        values[:, 1] = values[:, 2] * (1.0 + 10.0 ** rng.uniform(-16, -1, size=n))
+    elif kind == "iso":  # 0.1·I up to rounding, as after the bound
+        values[:] = 0.1
+    elif kind == "scaled":
+        values *= 10.0 ** rng.uniform(-12, 12, size=(n, 1))
+    q, _ = np.linalg.qr(rng.normal(size=(n, 3, 3)))
+    covar = (q * values[:, None, :]) @ np.swapaxes(q, -1, -2)
+    out = np.empty(n)
+    exploration3(covar, out)
+    expected = np.linalg.eigvalsh(covar)[:, -1]
+    np.testing.assert_allclose(out, expected, rtol=1e-13, atol=0)
 
 
 def test_numba_session_follows_numpy_session() -> None:

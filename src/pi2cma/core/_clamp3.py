@@ -136,13 +136,11 @@ def bound_covar3(
     return from_entries(out).reshape(covar.shape)
 
 
-def clamp3_entries(
+def clamp3_trig_entries(
     entries: FloatArray, covar_min: float | None, covar_max: float | None
 ) -> tuple[FloatArray, np.ndarray]:
-    """The clamp on unique entries: (6, n) → ((6, n), (n,) bool mask of blocks sent to eigh).
-
-    Entry order (a00, a11, a22, a01, a02, a12); see the module docstring for the method.
-    """
+    """The trigonometric clamp on unique entries: (6, n) → ((6, n), (n,) bool mask of blocks
+    sent to eigh).  Entry order (a00, a11, a22, a01, a02, a12); see the module docstring."""
     from .covariance import bound_covar_eigh  # covariance imports this module lazily
 
     floor = -math.inf if covar_min is None else float(covar_min)
@@ -241,3 +239,133 @@ def inverse_sqrt3_entries(entries: FloatArray) -> tuple[FloatArray, np.ndarray]:
     out[4] = d12 * a02 + d123 * (x00 * a02 + a01 * a12 + a02 * y22)
     out[5] = d12 * a12 + d123 * (a01 * a02 + x11 * a12 + a12 * y22)
     return out, ok
+
+
+# ---- trigonometry-free clamp at one bound (Newton on the characteristic polynomial) --------
+#
+# With q = tr A / 3, B = A − qI, β = ½ tr B² = 3p² and δ = det B, the eigenvalues of A are
+# q + y for the roots y of f(y) = y³ − βy − δ, all in [−2p, 2p], with the critical points of f
+# at ±p separating them (y₁ ≤ −p ≤ y₂ ≤ p ≤ y₃).
+#
+# * Count below the floor (no eigenvalue computed): with y_f = floor − q,
+#   F = f(y_f) = det(floor·I − A) is > 0 for one or three eigenvalues below, < 0 for none or
+#   two; y_f > p tells three from one, y_f > −p two from none (robust: f(±p) has the sign that
+#   makes a wrong answer impossible unless |F| is within its rounding error).  |F| within
+#   COUNT_TOL·ε·(|q| + |y_f| + 2p)(|y_f| + 2p)² → an eigenvalue is at the floor: fallback.
+# * Three below → floor·I; none → A.
+# * Two below → floor·I + (λ₃ − floor) P₃;  one below → A + (floor − λ₁) P₁.  With σ = +1
+#   (largest) or −1 (smallest), z = σ y is the largest root of z³ − βz − σδ; z = p t with
+#   t = 2 cos(arccos(r)/3), r = σδ / (2p³): start from a degree-5 polynomial in √(1 + r)
+#   (|error| ≤ 5.4e-6 in t), NEWTON_STEPS Newton steps, converged when the last step is
+#   ≤ NEWTON_RTOL·p.  The projector is P = adj(yI − B) / tr adj(yI − B) (columns = the row
+#   cross products; tr adj = f'(y) = product of the two gaps), no square root.
+# * The coefficient |floor − λ| never exceeds the gap to the neighbouring eigenvalue (they are on
+#   the other side of the floor), so the error is that of the eigenvalue, ≈ ε s (1 + s / gap).
+#   Gap below GAP_RTOL·(|q| + 2p) (from gap_a + gap_b = 3z, gap_a·gap_b = f'(z)), no
+#   convergence, or non-finite values → fallback to :func:`clamp3_trig_entries` (eigh for its
+#   hard cases).
+#
+# A cap alone is the floor of −A at −cap; both bounds together use the trigonometric path.
+
+#: Newton steps from the polynomial start (1 suffices for most reaching blocks; 2 for margin).
+NEWTON_STEPS = 2
+#: Converged when the last Newton step is at most NEWTON_RTOL · p.
+NEWTON_RTOL = 1e-10
+#: Rounding-error factor of F = det(floor·I − A) under which the count is uncertain.
+COUNT_TOL = 32.0
+#: t(s) ≈ 2 cos(arccos(s² − 1) / 3) on s ∈ [0, √2], lowest degree first (Chebyshev fit of
+#: degree 7, max error 1.2e-7 in t ∈ [1, 2]).
+START_COEFFS = (
+    1.0000001156939486, 0.8164904193084809, -0.1110301978377508, 0.037345270037115214,
+    -0.015099209695045942, 0.005669688605618817, -0.0015265257566173314, 0.0002012256884943964,
+)
+
+
+def clamp_floor3_newton(entries: FloatArray, floor: float) -> tuple[FloatArray, np.ndarray]:
+    """Clamp at ``floor`` of (6, n) unique entries by Newton (see above): ((6, n) out, (n,)
+    bool fallback).  Lanes with fallback True hold garbage (the caller recomputes them)."""
+    a = entries
+    a01, a02 = a[3], a[4]
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        q = (a[0] + a[1] + a[2]) * (1.0 / 3.0)
+        b = a[:3] - q  # diagonal of B = A − qI
+        b00, b11, b22 = b
+        sq = a[3:] * a[3:]  # a01², a02², a12²
+        beta = 0.5 * np.einsum("ij,ij->j", b, b) + (sq[0] + sq[1] + sq[2])
+        pairs = a[[5, 3, 3]] * a[[4, 5, 4]]  # a12 a02, a01 a12, a01 a02
+        det = (
+            b00 * (b11 * b22 - sq[2])
+            + a01 * (pairs[0] - a01 * b22)
+            + a02 * (pairs[1] - b11 * a02)
+        )
+        p2 = beta * (1.0 / 3.0)
+        p = np.sqrt(p2)
+        yf = floor - q
+        big = np.abs(yf) + 2.0 * p
+        f_floor = yf * (yf * yf - beta) - det  # det(floor·I − A)
+        certain = np.abs(f_floor) > (COUNT_TOL * _EPS) * (np.abs(q) + big) * (big * big)
+        odd = f_floor > 0.0
+        above = yf > p
+        one = odd & ~above  # λ₁ < floor ≤ λ₂
+        two = (yf > -p) & ~odd  # λ₂ < floor ≤ λ₃
+        fill = two | (odd & above)  # two or three below: floor·I + ...
+        need = one | two
+        sigma = 1.0 - 2.0 * one  # −1: the smallest eigenvalue, +1: the largest
+        d = sigma * det
+        s = np.sqrt(1.0 + np.clip(d / (2.0 * p * p2), -1.0, 1.0))
+        t = START_COEFFS[-1] * s
+        for c in START_COEFFS[-2:0:-1]:
+            t += c
+            t *= s
+        t += START_COEFFS[0]
+        z = p * t
+        step = z
+        for _ in range(NEWTON_STEPS):
+            z2 = z * z
+            step = (z * (z2 - beta) - d) / (3.0 * z2 - beta)
+            z -= step
+        z = np.where(need, z, 0.0)  # finite values where no vector is needed
+        m = sigma * z - b  # diagonal of yI − B
+        cdiag = m[[1, 2, 0]] * m[[2, 0, 1]] - sq[::-1]  # cofactors of yI − B
+        trace = cdiag[0] + cdiag[1] + cdiag[2]  # f'(y) = gap_a · gap_b
+        gap_min = GAP_RTOL * (np.abs(q) + 2.0 * p)
+        good = (
+            (np.abs(step) <= NEWTON_RTOL * p)
+            & (gap_min <= 1.5 * z)
+            & (gap_min * (gap_min - 3.0 * z) + trace >= 0.0)
+            & (trace > 0.0)
+        )
+        fallback = ~(certain & (good | ~need))
+        kappa = np.where(need, (z - sigma * yf) / trace, 0.0)  # |λ − floor| / f'(y)
+    out = np.where(fill, np.array([[floor], [floor], [floor], [0.0], [0.0], [0.0]]), entries)
+    out[:3] += kappa * cdiag
+    out[3:] += kappa * (a[3:] * m[::-1] + pairs)
+    return out, fallback
+
+
+def clamp3_entries(
+    entries: FloatArray, covar_min: float | None, covar_max: float | None
+) -> tuple[FloatArray, np.ndarray]:
+    """The clamp on unique entries: (6, n) → ((6, n), (n,) bool mask of blocks that left the
+    Newton fast path).  Entry order (a00, a11, a22, a01, a02, a12).
+
+    One bound: :func:`clamp_floor3_newton` (a cap as the floor of −A), its fallback lanes by
+    :func:`clamp3_trig_entries`; both bounds: :func:`clamp3_trig_entries` (mask = all).
+    """
+    if covar_min is not None and covar_max is not None:
+        out, _ = clamp3_trig_entries(entries, covar_min, covar_max)
+        return out, np.ones(entries.shape[1], dtype=bool)
+    if covar_min is None and covar_max is None:
+        return entries.copy(), np.zeros(entries.shape[1], dtype=bool)
+    if covar_min is not None:
+        out, fallback = clamp_floor3_newton(entries, float(covar_min))
+    else:
+        assert covar_max is not None
+        out, fallback = clamp_floor3_newton(-entries, -float(covar_max))
+        np.negative(out, out=out)
+    hard = np.flatnonzero(fallback)
+    if hard.size:
+        out[:, hard], _ = clamp3_trig_entries(
+            np.ascontiguousarray(entries[:, hard]), covar_min, covar_max
+        )
+    return out, fallback

@@ -21,7 +21,17 @@ import math
 import numpy as np
 from numba import njit
 
-from ._clamp3 import _ERR_CAP, ERR_FACTOR, GAP_RTOL, INV_SQRT_MAX_CONDITION, SQRT3
+from ._clamp3 import (
+    _ERR_CAP,
+    COUNT_TOL,
+    ERR_FACTOR,
+    GAP_RTOL,
+    INV_SQRT_MAX_CONDITION,
+    NEWTON_RTOL,
+    NEWTON_STEPS,
+    SQRT3,
+    START_COEFFS,
+)
 from .weighting import FLAT_COSTS_RTOL
 
 _EPS = float(np.finfo(np.float64).eps)
@@ -32,6 +42,7 @@ _COLS = (0, 1, 2, 1, 2, 2)
 FINISH_NONE = 0  # return the raw T-averaged estimate (numpy finishes: fixed / decay)
 FINISH_PLAIN = 1  # adapt without evolution paths
 FINISH_PATHS = 2  # adapt with evolution paths
+_T0, _T1, _T2, _T3, _T4, _T5, _T6, _T7 = START_COEFFS
 
 
 @njit(cache=True, fastmath=False)
@@ -152,6 +163,81 @@ def _clamp3_scalar(
     )
 
 
+@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
+def clamp_floor3(
+    a00: float, a11: float, a22: float, a01: float, a02: float, a12: float, floor: float
+) -> tuple[bool, float, float, float, float, float, float]:
+    """(ok, six clamped entries) of one block at ``floor`` by the trigonometry-free Newton
+    method of :func:`pi2cma.core._clamp3.clamp_floor3_newton` (same formulas and fallback
+    rules); branch-free so that a loop over blocks vectorises.  ok False → use :func:`_bound3`.
+    """
+    q = (a00 + a11 + a22) * (1.0 / 3.0)
+    b00 = a00 - q
+    b11 = a11 - q
+    b22 = a22 - q
+    s01 = a01 * a01
+    s02 = a02 * a02
+    s12 = a12 * a12
+    beta = 0.5 * (b00 * b00 + b11 * b11 + b22 * b22) + (s01 + s02 + s12)
+    x0 = a12 * a02
+    x1 = a01 * a12
+    x2 = a01 * a02
+    det = b00 * (b11 * b22 - s12) + a01 * (x0 - a01 * b22) + a02 * (x1 - b11 * a02)
+    p2 = beta * (1.0 / 3.0)
+    p = math.sqrt(p2)
+    yf = floor - q
+    big = abs(yf) + 2.0 * p
+    f_floor = yf * (yf * yf - beta) - det
+    certain = abs(f_floor) > (COUNT_TOL * _EPS) * (abs(q) + big) * (big * big)
+    odd = f_floor > 0.0
+    above = yf > p
+    one = odd and not above
+    two = (yf > -p) and not odd
+    fill = two or (odd and above)
+    need = one or two
+    sigma = -1.0 if one else 1.0
+    d = sigma * det
+    r = d / (2.0 * p * p2)
+    r = min(max(r, -1.0), 1.0)
+    s = math.sqrt(1.0 + r)
+    t = ((((((_T7 * s + _T6) * s + _T5) * s + _T4) * s + _T3) * s + _T2) * s + _T1) * s + _T0
+    z = p * t
+    step = z
+    for _ in range(NEWTON_STEPS):
+        z2 = z * z
+        step = (z * (z2 - beta) - d) / (3.0 * z2 - beta)
+        z = z - step
+    z = z if need else 0.0
+    y = sigma * z
+    m0 = y - b00
+    m1 = y - b11
+    m2 = y - b22
+    c00 = m1 * m2 - s12
+    c11 = m2 * m0 - s02
+    c22 = m0 * m1 - s01
+    trace = c00 + c11 + c22
+    gap_min = GAP_RTOL * (abs(q) + 2.0 * p)
+    good = (
+        (abs(step) <= NEWTON_RTOL * p)
+        & (gap_min <= 1.5 * z)
+        & (gap_min * (gap_min - 3.0 * z) + trace >= 0.0)
+        & (trace > 0.0)
+    )
+    ok = certain & (good | (not need))
+    kappa = (z - sigma * yf) / trace if need else 0.0
+    diag = floor if fill else 0.0
+    base = 0.0 if fill else 1.0
+    return (
+        ok,
+        base * a00 + diag + kappa * c00,
+        base * a11 + diag + kappa * c11,
+        base * a22 + diag + kappa * c22,
+        base * a01 + kappa * (a01 * m2 + x0),
+        base * a02 + kappa * (a02 * m1 + x1),
+        base * a12 + kappa * (a12 * m0 + x2),
+    )
+
+
 @njit(cache=True, fastmath=False)
 def clamp3(entries: np.ndarray, floor: float, cap: float, out: np.ndarray) -> bool:
     """Closed-form clamp of one symmetric 3 × 3 matrix given by its six entries
@@ -259,63 +345,124 @@ def inverse_sqrt3(
     )
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, error_model="numpy")
 def _dim3(
     s: int, m: int, covar: np.ndarray, probabilities: np.ndarray, basis: np.ndarray,
     t_weights: np.ndarray, eps: np.ndarray, floor: float, cap: float, bounded: bool,
-    sigma_s: np.ndarray, step: np.ndarray, acc6: np.ndarray,
+    sigma_s: np.ndarray, step: np.ndarray, acc6: np.ndarray, work: np.ndarray,
 ) -> None:
     """B = 3, dimension m of session s: Σ_i T_i δθ_i into ``step`` and Σ_i T_i Σ_i (bounded
-    per step if ``bounded``) into ``acc6`` (unique entries), on scalars (Alg. 1 l. 22–28)."""
+    per step if ``bounded``) into ``acc6`` (unique entries), Alg. 1 l. 22–28.
+
+    Loops run over the time steps i innermost on rows of ``work`` (16, N) so that they
+    vectorise: rows 0–5 Σ_k P_k,i ε_k ε_kᵀ, 6–8 Σ_k P_k,i ε_k, 9–14 the bounded entries,
+    15 the fast-path flag.  A floor without a cap uses :func:`clamp_floor3` (its hard blocks,
+    and other bounds, :func:`_bound3`).
+    """
     n_samples = eps.shape[0]
+    n_steps = basis.shape[0]
     c00, c01, c02 = covar[s, m, 0, 0], covar[s, m, 0, 1], covar[s, m, 0, 2]
     c10, c11, c12 = covar[s, m, 1, 0], covar[s, m, 1, 1], covar[s, m, 1, 2]
     c20, c21, c22 = covar[s, m, 2, 0], covar[s, m, 2, 1], covar[s, m, 2, 2]
+    e00 = work[0]
+    e11 = work[1]
+    e22 = work[2]
+    e01 = work[3]
+    e02 = work[4]
+    e12 = work[5]
+    w0 = work[6]
+    w1 = work[7]
+    w2 = work[8]
+    for i in range(n_steps):
+        e00[i] = e11[i] = e22[i] = e01[i] = e02[i] = e12[i] = 0.0
+        w0[i] = w1[i] = w2[i] = 0.0
+    for k in range(n_samples):
+        x0 = eps[k, 0]
+        x1 = eps[k, 1]
+        x2 = eps[k, 2]
+        o00 = x0 * x0
+        o11 = x1 * x1
+        o22 = x2 * x2
+        o01 = x0 * x1
+        o02 = x0 * x2
+        o12 = x1 * x2
+        pk = probabilities[s, k]
+        for i in range(n_steps):
+            p = pk[i]
+            w0[i] += p * x0
+            w1[i] += p * x1
+            w2[i] += p * x2
+            e00[i] += p * o00
+            e11[i] += p * o11
+            e22[i] += p * o22
+            e01[i] += p * o01
+            e02[i] += p * o02
+            e12[i] += p * o12
     st0 = st1 = st2 = 0.0
-    r00 = r11 = r22 = r01 = r02 = r12 = 0.0
-    for i in range(basis.shape[0]):
-        w0 = w1 = w2 = 0.0
-        e00 = e11 = e22 = e01 = e02 = e12 = 0.0
-        for k in range(n_samples):
-            pk = probabilities[s, k, i]
-            x0 = eps[k, 0]
-            x1 = eps[k, 1]
-            x2 = eps[k, 2]
-            w0 += pk * x0
-            w1 += pk * x1
-            w2 += pk * x2
-            e00 += pk * x0 * x0
-            e11 += pk * x1 * x1
-            e22 += pk * x2 * x2
-            e01 += pk * x0 * x1
-            e02 += pk * x0 * x2
-            e12 += pk * x1 * x2
+    for i in range(n_steps):  # mean (line 22): Σ_i T_i Σ g_i (g_iᵀ Σ_k P ε_k) / (g_iᵀ Σ g_i)
         g0 = basis[i, 0]
         g1 = basis[i, 1]
         g2 = basis[i, 2]
-        along = w0 * g0 + w1 * g1 + w2 * g2
+        along = w0[i] * g0 + w1[i] * g1 + w2[i] * g2
         m0 = c00 * g0 + c01 * g1 + c02 * g2
         m1 = c10 * g0 + c11 * g1 + c12 * g2
         m2 = c20 * g0 + c21 * g1 + c22 * g2
         denominator = m0 * g0 + m1 * g1 + m2 * g2
-        t = t_weights[i]
-        coefficient = t * along / denominator
+        coefficient = t_weights[i] * along / denominator
         st0 += m0 * coefficient
         st1 += m1 * coefficient
         st2 += m2 * coefficient
-        if bounded:
-            e00, e11, e22, e01, e02, e12 = _bound3(
-                e00, e11, e22, e01, e02, e12, floor, cap, sigma_s
-            )
-        r00 += t * e00
-        r11 += t * e11
-        r22 += t * e22
-        r01 += t * e01
-        r02 += t * e02
-        r12 += t * e12
     step[0] = st0
     step[1] = st1
     step[2] = st2
+    r00 = r11 = r22 = r01 = r02 = r12 = 0.0
+    if bounded and math.isfinite(floor) and not math.isfinite(cap):
+        o00v = work[9]
+        o11v = work[10]
+        o22v = work[11]
+        o01v = work[12]
+        o02v = work[13]
+        o12v = work[14]
+        okv = work[15]
+        for i in range(n_steps):  # vectorised: no calls, selects only
+            ok, b0, b1, b2, b3, b4, b5 = clamp_floor3(
+                e00[i], e11[i], e22[i], e01[i], e02[i], e12[i], floor
+            )
+            o00v[i] = b0
+            o11v[i] = b1
+            o22v[i] = b2
+            o01v[i] = b3
+            o02v[i] = b4
+            o12v[i] = b5
+            okv[i] = 1.0 if ok else 0.0
+        for i in range(n_steps):
+            if okv[i] == 0.0:  # hard block: the trigonometric closed form, eigh
+                b0, b1, b2, b3, b4, b5 = _bound3(
+                    e00[i], e11[i], e22[i], e01[i], e02[i], e12[i], floor, cap, sigma_s
+                )
+            else:
+                b0, b1, b2, b3, b4, b5 = (
+                    o00v[i], o11v[i], o22v[i], o01v[i], o02v[i], o12v[i]
+                )
+            t = t_weights[i]
+            r00 += t * b0
+            r11 += t * b1
+            r22 += t * b2
+            r01 += t * b3
+            r02 += t * b4
+            r12 += t * b5
+    else:
+        for i in range(n_steps):
+            b0, b1, b2, b3, b4, b5 = e00[i], e11[i], e22[i], e01[i], e02[i], e12[i]
+            if bounded:
+                b0, b1, b2, b3, b4, b5 = _bound3(b0, b1, b2, b3, b4, b5, floor, cap, sigma_s)
+            t = t_weights[i]
+            r00 += t * b0
+            r11 += t * b1
+            r22 += t * b2
+            r01 += t * b3
+            r02 += t * b4
+            r12 += t * b5
     acc6[0] = r00
     acc6[1] = r11
     acc6[2] = r22
@@ -377,6 +524,7 @@ def _session(
     step = np.empty(n_params)
     y_w = np.empty(n_params)
     whitened = np.empty(n_params)
+    work = np.empty((16, n_steps))
     for _ in range(1):  # one session (the body of the loop over s)
         # probabilities per time step (Alg. 1 lines 17–19), cost-to-go accumulated backwards
         for k in range(n_samples):
@@ -432,7 +580,7 @@ def _session(
                     raw[a, b] = 0.0
             if n_params == 3:
                 _dim3(s, m, covar, probabilities, basis, t_weights, eps, floor, cap, bounded,
-                      sigma_s, step, acc6)
+                      sigma_s, step, acc6, work)
             for i in range(n_steps if n_params != 3 else 0):
                 # mean (line 22): δθ_i = Σ g (gᵀ Σ_k P ε_k) / (gᵀ Σ g)
                 for b in range(n_params):
@@ -617,3 +765,55 @@ def pi2cma_kernel(
             learning_rate, sigma, path_sigma, path_c, generation, new_mean, new_covar,
             probabilities, weights, new_sigma, new_path_sigma, new_path_c,
         )
+
+
+@njit(cache=True, fastmath=False, error_model="numpy")
+def _largest3(
+    a00: float, a11: float, a22: float, a01: float, a02: float, a12: float
+) -> tuple[bool, float]:
+    """(ok, λ_max) of one symmetric 3 × 3 block: Newton from the polynomial start of
+    :func:`clamp_floor3` on the largest root (no trigonometry).  ok False when not converged or
+    the root is too close to the next one for ≤ 1e-13 relative accuracy (use eigvalsh)."""
+    q = (a00 + a11 + a22) * (1.0 / 3.0)
+    b00 = a00 - q
+    b11 = a11 - q
+    b22 = a22 - q
+    s12 = a12 * a12
+    beta = 0.5 * (b00 * b00 + b11 * b11 + b22 * b22) + (a01 * a01 + a02 * a02 + s12)
+    det = (
+        b00 * (b11 * b22 - s12) + a01 * (a12 * a02 - a01 * b22) + a02 * (a01 * a12 - b11 * a02)
+    )
+    p2 = beta * (1.0 / 3.0)
+    p = math.sqrt(p2)
+    if p == 0.0:
+        return math.isfinite(q), q
+    r = min(max(det / (2.0 * p * p2), -1.0), 1.0)
+    s = math.sqrt(1.0 + r)
+    t = ((((((_T7 * s + _T6) * s + _T5) * s + _T4) * s + _T3) * s + _T2) * s + _T1) * s + _T0
+    z = p * t
+    step = z
+    slope = 1.0
+    for _ in range(NEWTON_STEPS):
+        z2 = z * z
+        slope = 3.0 * z2 - beta
+        step = (z * (z2 - beta) - det) / slope
+        z = z - step
+    # root error ≈ COUNT_TOL ε p³ / f'(z); accept when that is ≤ ~1e-13 (|q| + 2p)
+    ok = abs(step) <= NEWTON_RTOL * p and slope * (abs(q) + 2.0 * p) >= 0.1 * p * p2
+    return ok, q + z
+
+
+@njit(cache=True, fastmath=False)
+def exploration3(covar: np.ndarray, out: np.ndarray) -> None:
+    """λ_max of every (3, 3) block of ``covar`` (n, 3, 3) into ``out`` (n,), as
+    :func:`pi2cma.core.covariance.exploration_magnitude` (eigvalsh for the blocks Newton
+    does not take)."""
+    for j in range(covar.shape[0]):
+        c = covar[j]
+        ok, value = _largest3(
+            c[0, 0], c[1, 1], c[2, 2], 0.5 * (c[0, 1] + c[1, 0]), 0.5 * (c[0, 2] + c[2, 0]),
+            0.5 * (c[1, 2] + c[2, 1]),
+        )
+        if not ok:
+            value = np.linalg.eigvalsh(0.5 * (c + c.T))[-1]
+        out[j] = value
