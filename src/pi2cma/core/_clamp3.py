@@ -291,7 +291,8 @@ def clamp_floor3_newton(entries: FloatArray, floor: float) -> tuple[FloatArray, 
         b = a[:3] - q  # diagonal of B = A − qI
         b00, b11, b22 = b
         sq = a[3:] * a[3:]  # a01², a02², a12²
-        beta = 0.5 * np.einsum("ij,ij->j", b, b) + (sq[0] + sq[1] + sq[2])
+        bb = b * b
+        beta = (bb[0] + bb[1] + bb[2]) * 0.5 + (sq[0] + sq[1] + sq[2])
         pairs = a[[5, 3, 3]] * a[[4, 5, 4]]  # a12 a02, a01 a12, a01 a02
         det = (
             b00 * (b11 * b22 - sq[2])
@@ -312,7 +313,11 @@ def clamp_floor3_newton(entries: FloatArray, floor: float) -> tuple[FloatArray, 
         need = one | two
         sigma = 1.0 - 2.0 * one  # −1: the smallest eigenvalue, +1: the largest
         d = sigma * det
-        s = np.sqrt(1.0 + np.clip(d / (2.0 * p * p2), -1.0, 1.0))
+        s = d / (2.0 * p * p2)
+        np.maximum(s, -1.0, out=s)
+        np.minimum(s, 1.0, out=s)
+        s += 1.0
+        np.sqrt(s, out=s)
         t = START_COEFFS[-1] * s
         for c in START_COEFFS[-2:0:-1]:
             t += c

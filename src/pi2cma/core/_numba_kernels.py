@@ -706,13 +706,17 @@ def _session(
                         raw[a, b] = raw[b, a] = scale_new * value
             if finish != FINISH_NONE and has_bounds and (finish == FINISH_PATHS or not bounded):
                 if n_params == 3:
-                    o0, o1, o2, o3, o4, o5 = _bound3(
-                        raw[0, 0], raw[1, 1], raw[2, 2],
-                        0.5 * (raw[0, 1] + raw[1, 0]),
-                        0.5 * (raw[0, 2] + raw[2, 0]),
-                        0.5 * (raw[1, 2] + raw[2, 1]),
-                        floor, cap, sigma_s,
-                    )
+                    u0, u1, u2 = raw[0, 0], raw[1, 1], raw[2, 2]
+                    u3 = 0.5 * (raw[0, 1] + raw[1, 0])
+                    u4 = 0.5 * (raw[0, 2] + raw[2, 0])
+                    u5 = 0.5 * (raw[1, 2] + raw[2, 1])
+                    ok = False
+                    if math.isfinite(floor) and not math.isfinite(cap):
+                        ok, o0, o1, o2, o3, o4, o5 = clamp_floor3(u0, u1, u2, u3, u4, u5, floor)
+                    if not ok:
+                        o0, o1, o2, o3, o4, o5 = _bound3(
+                            u0, u1, u2, u3, u4, u5, floor, cap, sigma_s
+                        )
                     raw[0, 0], raw[1, 1], raw[2, 2] = o0, o1, o2
                     raw[0, 1] = raw[1, 0] = o3
                     raw[0, 2] = raw[2, 0] = o4
