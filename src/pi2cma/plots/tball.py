@@ -49,16 +49,23 @@ def draw_figure3(history: dict[str, np.ndarray], task: Any, session: int = 0) ->
             (ax_cost, cost, "cost of the evaluation trial", False),
             (ax_explore, exploration, "exploration λ̄ = Λ / M", True),
         ):
-            mu, sigma = values.mean(axis=0), values.std(axis=0)
+            if log:  # on a log axis: geometric mean, band × / ÷ the geometric std
+                logs = np.log(values)
+                centre = np.exp(logs.mean(axis=0))
+                spread = np.exp(logs.std(axis=0))
+                low, high, name = centre / spread, centre * spread, "geometric μ × / ÷ σ"
+            else:
+                centre, spread = values.mean(axis=0), values.std(axis=0)
+                low, high, name = centre - spread, centre + spread, "μ ± σ"
             ax.fill_between(
                 updates,
-                mu - sigma,
-                mu + sigma,
+                low,
+                high,
                 color=COLORS["band"],
                 lw=0,
-                label=f"μ ± σ ({n_sessions} sessions)",
+                label=f"{name} ({n_sessions} sessions)",
             )
-            ax.plot(updates, mu, color=COLORS["main"], label="μ")
+            ax.plot(updates, centre, color=COLORS["main"], label="geometric mean" if log else "μ")
             if n_updates > 20:
                 ax.axvline(20.5, color=COLORS["event"], ls=":", lw=0.8)
             ax.set_xlabel("update")
