@@ -275,3 +275,38 @@ def test_numba_sample_matches_cholesky() -> None:
     noise = rng.normal(size=(5, 10, 10, 3))
     expected = mean[:, None] + np.einsum("smbc,skmc->skmb", np.linalg.cholesky(covar), noise)
     np.testing.assert_allclose(sample(mean, covar, noise), expected, rtol=0, atol=1e-13)
+
+
+def test_vectorised_exp_and_sincos_match_numpy() -> None:
+    from pi2cma.core._numba_kernels import _exp_inplace
+    from pi2cma.tasks._reaching_numba import _sincos
+
+    rng = np.random.default_rng(11)
+    x = np.concatenate([-rng.uniform(0.0, 700.0, 5000), -rng.uniform(0.0, 10.0, 5000),
+                        [0.0, -0.5 * np.log(2.0), -np.log(2.0), -700.0]])
+    got = x.copy()
+    _exp_inplace(got, np.empty(x.size, dtype=np.int64))
+    np.testing.assert_allclose(got, np.exp(x), rtol=4e-16, atol=0.0)
+    for scale in (1.0, 100.0, 1e5, 1e7):  # beyond 1e5: math.cos / math.sin
+        angles = np.concatenate([rng.uniform(-scale, scale, 5000),
+                                 np.arange(-8, 9) * (np.pi / 4)])
+        cos, sin = np.empty_like(angles), np.empty_like(angles)
+        _sincos(angles, cos, sin)
+        np.testing.assert_allclose(cos, np.cos(angles), rtol=0.0, atol=4e-16)
+        np.testing.assert_allclose(sin, np.sin(angles), rtol=0.0, atol=4e-16)
+
+
+def test_numba_probabilities_follow_pi2_probabilities() -> None:
+    from pi2cma.core._numba_kernels import _probabilities
+    from pi2cma.core.update import cost_to_go
+    from pi2cma.core.weighting import pi2_probabilities
+
+    rng = np.random.default_rng(5)
+    for eliteness in (0.0, 10.0, 700.0, 5000.0):
+        costs = rng.exponential(size=(7, 13))
+        costs[:, 9:] = 0.0  # flat at the end: uniform probabilities
+        out = np.empty_like(costs)
+        _probabilities(costs, eliteness, out, np.empty((4, 13)),
+                       np.empty(costs.size, dtype=np.int64))
+        expected = pi2_probabilities(cost_to_go(costs).T, eliteness).T
+        np.testing.assert_allclose(out, expected, rtol=1e-13, atol=1e-300)

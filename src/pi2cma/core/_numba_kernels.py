@@ -345,59 +345,129 @@ def inverse_sqrt3(
     )
 
 
+#: exp(x) = 2ⁿ exp(r), x = n ln 2 + r, |r| ≤ ln 2 / 2: Cody–Waite split of ln 2 (fdlibm; n·LN2_HI
+#: is exact for |n| < 2¹¹) and the Taylor polynomial of degree 13 (truncation ≤ 5e-18 relative).
+_LOG2E = 1.4426950408889634
+_LN2_HI = 6.93147180369123816490e-01
+_LN2_LO = 1.90821492927058770002e-10
+_EXP_COEFFS = tuple(1.0 / math.factorial(j) for j in range(14))
+#: Exponents below this (2ⁿ subnormal) take math.exp.
+_EXP_MIN = -700.0
+
+
+@njit(cache=True, fastmath=False)
+def _exp_inplace(x: np.ndarray, bits: np.ndarray) -> None:
+    """x ← exp(x) for a 1-D array with −700 ≤ x ≤ 0 (a few ulps, branch-free so that the loops
+    vectorise — math.exp does not); ``bits`` int64 scratch of the same size."""
+    c = _EXP_COEFFS
+    for j in range(x.shape[0]):
+        v = x[j]
+        n = math.floor(v * _LOG2E + 0.5)
+        r = (v - n * _LN2_HI) - n * _LN2_LO
+        poly = c[13]
+        poly = poly * r + c[12]
+        poly = poly * r + c[11]
+        poly = poly * r + c[10]
+        poly = poly * r + c[9]
+        poly = poly * r + c[8]
+        poly = poly * r + c[7]
+        poly = poly * r + c[6]
+        poly = poly * r + c[5]
+        poly = poly * r + c[4]
+        poly = poly * r + c[3]
+        poly = poly * r + c[2]
+        poly = poly * r + c[1]
+        poly = poly * r + c[0]
+        x[j] = poly
+        bits[j] = (np.int64(n) + 1023) << 52
+    scale = bits.view(np.float64)
+    for j in range(x.shape[0]):
+        x[j] *= scale[j]
+
+
+@njit(cache=True, fastmath=False)
+def _probabilities(
+    costs: np.ndarray, eliteness: float, out: np.ndarray, work: np.ndarray, bits: np.ndarray
+) -> None:
+    """PI² probabilities P_k,i of one session (Alg. 1 lines 17–19): costs (K, N) → out (K, N),
+    as :func:`pi2cma.core.weighting.pi2_probabilities` of the cost-to-go S_k,i (uniform at
+    flat costs).  ``work`` (4, N) and ``bits`` (K·N,) int64 scratch."""
+    n_samples, n_steps = costs.shape
+    for k in range(n_samples):  # cost-to-go S_k,i, accumulated backwards
+        total = 0.0
+        for i in range(n_steps - 1, -1, -1):
+            total += costs[k, i]
+            out[k, i] = total
+    low = work[0]
+    high = work[1]
+    spread = work[2]
+    flat = work[3]
+    for i in range(n_steps):
+        low[i] = out[0, i]
+        high[i] = out[0, i]
+    for k in range(1, n_samples):
+        for i in range(n_steps):
+            v = out[k, i]
+            low[i] = min(low[i], v)
+            high[i] = max(high[i], v)
+    fast = 0.0 <= eliteness <= -_EXP_MIN  # exponents in [−h, 0]
+    for i in range(n_steps):
+        width = high[i] - low[i]
+        is_flat = width <= FLAT_COSTS_RTOL * max(abs(low[i]), abs(high[i])) or width == 0.0
+        flat[i] = 1.0 if is_flat else 0.0
+        spread[i] = 1.0 if is_flat else width
+    for k in range(n_samples):
+        for i in range(n_steps):
+            out[k, i] = -eliteness * (out[k, i] - low[i]) / spread[i]
+    flat_out = out.reshape(n_samples * n_steps)
+    if fast:
+        _exp_inplace(flat_out, bits)
+    else:
+        for j in range(flat_out.shape[0]):
+            flat_out[j] = math.exp(flat_out[j])
+    total = low  # reused: Σ_k exp(...)
+    for i in range(n_steps):
+        total[i] = 0.0
+    for k in range(n_samples):
+        for i in range(n_steps):
+            if flat[i] != 0.0:
+                out[k, i] = 1.0
+            total[i] += out[k, i]
+    for k in range(n_samples):
+        for i in range(n_steps):
+            out[k, i] = out[k, i] / total[i]
+
+
+
 @njit(cache=True, fastmath=False, error_model="numpy")
 def _dim3(
     s: int, m: int, covar: np.ndarray, probabilities: np.ndarray, basis: np.ndarray,
     t_weights: np.ndarray, eps: np.ndarray, floor: float, cap: float, bounded: bool,
-    sigma_s: np.ndarray, step: np.ndarray, acc6: np.ndarray, work: np.ndarray,
+    sigma_s: np.ndarray, step: np.ndarray, acc6: np.ndarray, moments: np.ndarray,
+    work: np.ndarray,
 ) -> None:
     """B = 3, dimension m of session s: Σ_i T_i δθ_i into ``step`` and Σ_i T_i Σ_i (bounded
     per step if ``bounded``) into ``acc6`` (unique entries), Alg. 1 l. 22–28.
 
-    Loops run over the time steps i innermost on rows of ``work`` (16, N) so that they
-    vectorise: rows 0–5 Σ_k P_k,i ε_k ε_kᵀ, 6–8 Σ_k P_k,i ε_k, 9–14 the bounded entries,
-    15 the fast-path flag.  A floor without a cap uses :func:`clamp_floor3` (its hard blocks,
-    and other bounds, :func:`_bound3`).
+    ``moments`` (9, N) holds rows 0–5 Σ_k P_k,i ε_k ε_kᵀ (unique entries), 6–8 Σ_k P_k,i ε_k
+    (one matrix product per session, see :func:`_session`).  Loops run over the time steps i
+    innermost on rows of ``work`` (16, N) so that they vectorise: rows 9–14 the bounded
+    entries, 15 the fast-path flag.  A floor without a cap uses :func:`clamp_floor3` (its hard
+    blocks, and other bounds, :func:`_bound3`).
     """
-    n_samples = eps.shape[0]
     n_steps = basis.shape[0]
     c00, c01, c02 = covar[s, m, 0, 0], covar[s, m, 0, 1], covar[s, m, 0, 2]
     c10, c11, c12 = covar[s, m, 1, 0], covar[s, m, 1, 1], covar[s, m, 1, 2]
     c20, c21, c22 = covar[s, m, 2, 0], covar[s, m, 2, 1], covar[s, m, 2, 2]
-    e00 = work[0]
-    e11 = work[1]
-    e22 = work[2]
-    e01 = work[3]
-    e02 = work[4]
-    e12 = work[5]
-    w0 = work[6]
-    w1 = work[7]
-    w2 = work[8]
-    for i in range(n_steps):
-        e00[i] = e11[i] = e22[i] = e01[i] = e02[i] = e12[i] = 0.0
-        w0[i] = w1[i] = w2[i] = 0.0
-    for k in range(n_samples):
-        x0 = eps[k, 0]
-        x1 = eps[k, 1]
-        x2 = eps[k, 2]
-        o00 = x0 * x0
-        o11 = x1 * x1
-        o22 = x2 * x2
-        o01 = x0 * x1
-        o02 = x0 * x2
-        o12 = x1 * x2
-        pk = probabilities[s, k]
-        for i in range(n_steps):
-            p = pk[i]
-            w0[i] += p * x0
-            w1[i] += p * x1
-            w2[i] += p * x2
-            e00[i] += p * o00
-            e11[i] += p * o11
-            e22[i] += p * o22
-            e01[i] += p * o01
-            e02[i] += p * o02
-            e12[i] += p * o12
+    e00 = moments[0]
+    e11 = moments[1]
+    e22 = moments[2]
+    e01 = moments[3]
+    e02 = moments[4]
+    e12 = moments[5]
+    w0 = moments[6]
+    w1 = moments[7]
+    w2 = moments[8]
     st0 = st1 = st2 = 0.0
     for i in range(n_steps):  # mean (line 22): Σ_i T_i Σ g_i (g_iᵀ Σ_k P ε_k) / (g_iᵀ Σ g_i)
         g0 = basis[i, 0]
@@ -514,7 +584,6 @@ def _session(
     for i in range(n_steps):
         t_weights[i] = (n_steps - i) / t_sum  # (Alg. 1 l. 27) T_i = (N − i) / Σ_j (N − j)
     has_bounds = math.isfinite(floor) or math.isfinite(cap)
-    to_go = np.empty(n_samples)
     eps = np.empty((n_samples, n_params))
     weighted = np.empty(n_params)
     metric = np.empty(n_params)
@@ -525,26 +594,33 @@ def _session(
     y_w = np.empty(n_params)
     whitened = np.empty(n_params)
     work = np.empty((16, n_steps))
+    prob_work = np.empty((4, n_steps))
+    products = np.empty((9 * n_dims if n_params == 3 else 1, n_samples))
+    moments = np.empty((9 * n_dims if n_params == 3 else 1, n_steps))
+    exp_bits = np.empty(n_samples * n_steps, dtype=np.int64)
     for _ in range(1):  # one session (the body of the loop over s)
-        # probabilities per time step (Alg. 1 lines 17–19), cost-to-go accumulated backwards
-        for k in range(n_samples):
-            to_go[k] = 0.0
-        for i in range(n_steps - 1, -1, -1):
-            low = math.inf
-            high = -math.inf
-            for k in range(n_samples):
-                to_go[k] += costs[s, k, i]
-                low = min(low, to_go[k])
-                high = max(high, to_go[k])
-            spread = high - low
-            flat = spread <= FLAT_COSTS_RTOL * max(abs(low), abs(high)) or spread == 0.0
-            total = 0.0
-            for k in range(n_samples):
-                e = 1.0 if flat else math.exp(-eliteness * (to_go[k] - low) / spread)
-                probabilities[s, k, i] = e
-                total += e
-            for k in range(n_samples):
-                probabilities[s, k, i] /= total
+        # probabilities per time step (Alg. 1 lines 17–19), on the (K, N) slab of session s
+        # with the time steps innermost (vectorised, exp included)
+        _probabilities(costs[s], eliteness, probabilities[s], prob_work, exp_bits)
+        if n_params == 3:
+            # per-step moments of every dimension at once: (M·9, K) @ P (K, N), rows m·9 + (the
+            # six unique entries of ε_k ε_kᵀ, then ε_k) — Σ_k P_k,i (·) of _dim3
+            for m in range(n_dims):
+                for k in range(n_samples):
+                    x0 = samples[s, k, m, 0] - mean[s, m, 0]
+                    x1 = samples[s, k, m, 1] - mean[s, m, 1]
+                    x2 = samples[s, k, m, 2] - mean[s, m, 2]
+                    row = 9 * m
+                    products[row, k] = x0 * x0
+                    products[row + 1, k] = x1 * x1
+                    products[row + 2, k] = x2 * x2
+                    products[row + 3, k] = x0 * x1
+                    products[row + 4, k] = x0 * x2
+                    products[row + 5, k] = x1 * x2
+                    products[row + 6, k] = x0
+                    products[row + 7, k] = x1
+                    products[row + 8, k] = x2
+            np.dot(products, probabilities[s], moments)
         for k in range(n_samples):
             total = 0.0
             for i in range(n_steps):
@@ -580,7 +656,7 @@ def _session(
                     raw[a, b] = 0.0
             if n_params == 3:
                 _dim3(s, m, covar, probabilities, basis, t_weights, eps, floor, cap, bounded,
-                      sigma_s, step, acc6, work)
+                      sigma_s, step, acc6, moments[9 * m : 9 * m + 9], work)
             for i in range(n_steps if n_params != 3 else 0):
                 # mean (line 22): δθ_i = Σ g (gᵀ Σ_k P ε_k) / (gᵀ Σ g)
                 for b in range(n_params):
