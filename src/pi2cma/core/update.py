@@ -116,9 +116,13 @@ def mean_step(
     along_basis = (weighted @ basis[:, :, None])[..., 0]  # g_iᵀ Σ_k P_k,i ε_k, (..., N, M)
     if projection == "covar":
         metric_basis = covar @ basis.T  # Σ g_i, (..., M, B, N)
+        n_params = basis.shape[-1]
+        products = (basis[:, :, None] * basis[:, None, :]).reshape(-1, n_params * n_params)
+        # g_iᵀ Σ g_i = Σ_bc Σ_bc g_i,b g_i,c, one matmul: (..., M, B·B) @ (B·B, N) → (..., M, N)
+        denominator = covar.reshape(*covar.shape[:-2], n_params * n_params) @ products.T
     else:
         metric_basis = np.broadcast_to(basis.T, (*covar.shape[:-2], *basis.T.shape))
-    denominator = np.sum(metric_basis * basis.T, axis=-2)  # g_iᵀ Σ g_i, (..., M, N)
+        denominator = np.sum(metric_basis * basis.T, axis=-2)  # g_iᵀ g_i, (..., M, N)
     coefficient = np.swapaxes(along_basis, -1, -2) / denominator  # (..., M, N)
     if weights.ndim == 1:
         return (metric_basis @ (coefficient * weights)[..., None])[..., 0]
@@ -156,11 +160,12 @@ def _bounded_average_3x3(
     """Σ_i T_i boundcovar(Σ_k P_k,i ε_k ε_kᵀ) for B = 3 on the six unique entries, with the
     closed-form clamp (Alg. 1 lines 23, 24, 28): → (..., M, 3, 3)."""
     rows, cols = ENTRY_INDEX
-    outer = deviations[..., rows] * deviations[..., cols]  # (..., K, M, 6)
-    entries = _weighted_per_step(probabilities, outer)  # (..., N, M, 6)
-    flat = np.ascontiguousarray(entries.reshape(-1, 6).T)  # (6, n)
-    bounded, _ = clamp3_entries(flat, config.covar_min, config.covar_max)
-    bounded = bounded.reshape(6, *entries.shape[:-1])  # (6, ..., N, M)
+    components = np.moveaxis(deviations, -1, 0)  # (3, ..., K, M) view
+    outer = components[list(rows)] * components[list(cols)]  # (6, ..., K, M)
+    # Σ_k P_k,i (·) straight into the (6, ..., N, M) layout of the clamp (no transposing copy)
+    entries = np.swapaxes(probabilities, -1, -2) @ outer  # (6, ..., N, M)
+    bounded, _ = clamp3_entries(entries.reshape(6, -1), config.covar_min, config.covar_max)
+    bounded = bounded.reshape(entries.shape)  # (6, ..., N, M)
     averaged = np.swapaxes(bounded, -1, -2) @ time_weights  # (6, ..., M)
     return from_entries(averaged)
 
