@@ -15,11 +15,19 @@ warm-up; the load average is printed so that readers can judge the machine.  The
 record (largest eigenvalue of every block) is eigvalsh for numpy and the compiled Newton
 ``exploration3`` for numba; the noise is one ``standard_normal`` per session Generator, as
 ``Optimizer.ask`` draws it (same numbers).
+
+The protocol rows are measured twice in the same run: with the allocator as the process starts
+(glibc defaults), then — where glibc's ``mallopt`` is available — with the heap kept
+(``M_TRIM_THRESHOLD`` = 1 GiB, "heap kept"): by default glibc returns the freed top of the heap to
+the OS after every update, and the ≈ 1.5 MB of numpy temporaries of the next update page-fault
+back in (≈ 30 % of the numpy protocol).  ``--malloc default`` skips the second measurement.
 """
 
 from __future__ import annotations
 
 import argparse
+import ctypes
+import ctypes.util
 import importlib.util
 import os
 import sys
@@ -118,12 +126,13 @@ def protocol(experiment: Any, kernel: str, n_updates: int) -> tuple[float, np.nd
     # one standard_normal((K, M, B)) per session Generator, as Optimizer.ask (same numbers),
     # written in place instead of stacked
     noise = np.empty((n_sessions, n_samples, *mean.shape[1:]))
+    draws = [(generator.standard_normal, noise[s]) for s, generator in enumerate(generators)]
     start = time.perf_counter()
     for u in range(n_updates):
         goal = schedule(u)
         curve[:, u] = rollout(task, mean[:, None], goal).sum(axis=-1)[:, 0]
-        for s, generator in enumerate(generators):
-            generator.standard_normal(out=noise[s])
+        for standard_normal, out in draws:
+            standard_normal(out=out)
         samples = draw(mean, covar, noise)
         costs = rollout(task, samples, goal)
         exploration(covar)  # the exploration record of the runner (largest eigenvalue)
@@ -173,6 +182,29 @@ def _numba_first_call(experiment: Any) -> tuple[float, bool]:
     return time.perf_counter() - start, cached
 
 
+#: glibc mallopt parameter and the value of the "heap kept" measurement
+_M_TRIM_THRESHOLD = -1
+_KEPT_HEAP_BYTES = 1 << 30
+
+
+def _keep_heap() -> bool:
+    """glibc: do not return the freed top of the heap to the OS (True if the call took)."""
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        return bool(libc.mallopt(_M_TRIM_THRESHOLD, _KEPT_HEAP_BYTES))
+    except (OSError, AttributeError):
+        return False
+
+
+def _best_protocol(experiment: Any, kernel: str, repeat: int) -> tuple[float, np.ndarray]:
+    protocol(experiment, kernel, 5)  # warm-up
+    best, curve = np.inf, np.empty(0)
+    for _ in range(repeat):
+        seconds, curve = protocol(experiment, kernel, experiment.updates)
+        best = min(best, seconds)
+    return float(best), curve
+
+
 def _row(name: str, seconds: float, twin: float, target: float | None) -> str:
     unit = f"{seconds:9.3f} s " if seconds >= 0.1 else f"{seconds * 1e3:9.3f} ms"
     ratio = f"{twin / seconds:8.0f}x"
@@ -187,6 +219,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeat", type=int, default=5, help="runs per timing (best is kept)")
     parser.add_argument("--twin-updates", type=int, default=5,
                         help="updates of the loop twin, scaled to the full protocol")
+    parser.add_argument("--malloc", choices=["both", "default"], default="both",
+                        help="also time the protocol with the heap kept (glibc mallopt)")
     args = parser.parse_args(argv)
     experiment = load_config(args.config, "reaching")
     n_updates = experiment.updates
@@ -201,12 +235,11 @@ def main(argv: list[str] | None = None) -> int:
     times: dict[str, float] = {}
     curves: dict[str, np.ndarray] = {}
     for kernel in kernels:
-        protocol(experiment, kernel, 5)  # warm-up
-        best = np.inf
-        for _ in range(args.repeat):
-            seconds, curves[kernel] = protocol(experiment, kernel, n_updates)
-            best = min(best, seconds)
-        times[kernel] = best
+        times[kernel], curves[kernel] = _best_protocol(experiment, kernel, args.repeat)
+    kept: dict[str, float] = {}  # after the default rows: mallopt cannot be undone
+    if args.malloc == "both" and _keep_heap():
+        for kernel in kernels:
+            kept[kernel], _ = _best_protocol(experiment, kernel, args.repeat)
     twin_seconds, twin_curve = protocol(experiment, "twin", args.twin_updates)
     times["twin"] = twin_seconds * n_updates / args.twin_updates
     tell = {kernel: single_tell(experiment, kernel, args.repeat) for kernel in [*kernels, "twin"]}
@@ -220,12 +253,19 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  {'':<34} {'time':>12}  {'twin/x':>9}  {'target':>9}  {'met':>4}")
     for kernel in kernels:
         print(_row(f"full protocol, {kernel}", times[kernel], times["twin"], targets[kernel]))
+    for kernel in kept:
+        print(_row(f"full protocol, {kernel}, heap kept**", kept[kernel], times["twin"],
+                   targets[kernel]))
     print(_row("full protocol, loop twin (est.)*", times["twin"], times["twin"], None))
     for kernel in kernels:
         print(_row(f"single tell, {kernel}", tell[kernel][0], tell["twin"][0], None))
     print(_row("single tell, loop twin", tell["twin"][0], tell["twin"][0], None))
     print(f"  * {args.twin_updates} twin updates measured ({twin_seconds:.2f} s), scaled to "
           f"{n_updates}")
+    if kept:
+        print(f"  ** glibc mallopt(M_TRIM_THRESHOLD, {_KEPT_HEAP_BYTES >> 20} MiB) in this process "
+              "after the rows above: freed heap is kept between updates instead of being "
+              "returned to the OS and page-faulted back")
     if first_call:
         print(f"  {first_call}")
     agreement = [f"single tell vs numpy: {k} {tell[k][1]:.1e}" for k in [*kernels[1:], "twin"]]
