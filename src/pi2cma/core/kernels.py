@@ -12,6 +12,7 @@ else raises ``ValueError`` rather than silently running another kernel.
 
 from __future__ import annotations
 
+import functools
 import importlib.util
 import math
 from typing import Literal
@@ -32,6 +33,12 @@ from .weighting import default_eliteness
 
 Kernel = Literal["numpy", "numba"]
 KERNELS: tuple[str, ...] = ("numpy", "numba")
+
+
+@functools.lru_cache(maxsize=16)
+def _linear_time_weights(n_steps: int) -> FloatArray:
+    """:func:`linear_time_weights`, computed once per N (callers get a copy)."""
+    return linear_time_weights(n_steps)
 
 
 def available_kernels() -> tuple[str, ...]:
@@ -137,7 +144,7 @@ def _numba_update(
     new_mean_b = new_mean.reshape(mean.shape)
     probs_b = probabilities.reshape(costs.shape)
     weights_b = weights.reshape(costs.shape[:-1])
-    time_weights = linear_time_weights(n_steps)
+    time_weights = _linear_time_weights(n_steps).copy()
     new_paths: PathState | None = None
     if finish == FINISH_NONE:
         new_covar_b, new_paths = finish_covariance(
