@@ -293,6 +293,7 @@ def clamp_floor3_newton(entries: FloatArray, floor: float) -> tuple[FloatArray, 
         sq = a[3:] * a[3:]  # a01², a02², a12²
         bb = b * b
         beta = (bb[0] + bb[1] + bb[2]) * 0.5 + (sq[0] + sq[1] + sq[2])
+        del bb  # dead temporaries are released early: a lower peak of the heap
         pairs = a[[5, 3, 3]] * a[[4, 5, 4]]  # a12 a02, a01 a12, a01 a02
         det = (
             b00 * (b11 * b22 - sq[2])
@@ -305,15 +306,18 @@ def clamp_floor3_newton(entries: FloatArray, floor: float) -> tuple[FloatArray, 
         big = np.abs(yf) + 2.0 * p
         f_floor = yf * (yf * yf - beta) - det  # det(floor·I − A)
         certain = np.abs(f_floor) > (COUNT_TOL * _EPS) * (np.abs(q) + big) * (big * big)
+        del big
         odd = f_floor > 0.0
         above = yf > p
         one = odd & ~above  # λ₁ < floor ≤ λ₂
         two = (yf > -p) & ~odd  # λ₂ < floor ≤ λ₃
         fill = two | (odd & above)  # two or three below: floor·I + ...
         need = one | two
+        del f_floor, above, two
         sigma = 1.0 - 2.0 * one  # −1: the smallest eigenvalue, +1: the largest
         d = sigma * det
         s = d / (2.0 * p * p2)
+        del p2
         np.maximum(s, -1.0, out=s)
         np.minimum(s, 1.0, out=s)
         s += 1.0
@@ -324,11 +328,13 @@ def clamp_floor3_newton(entries: FloatArray, floor: float) -> tuple[FloatArray, 
             t *= s
         t += START_COEFFS[0]
         z = p * t
+        del t, s
         step = z
         for _ in range(NEWTON_STEPS):
             z2 = z * z
             step = (z * (z2 - beta) - d) / (3.0 * z2 - beta)
             z -= step
+        del z2, d
         z = np.where(need, z, 0.0)  # finite values where no vector is needed
         m = sigma * z - b  # diagonal of yI − B
         cdiag = m[[1, 2, 0]] * m[[2, 0, 1]] - sq[::-1]  # cofactors of yI − B
@@ -341,7 +347,9 @@ def clamp_floor3_newton(entries: FloatArray, floor: float) -> tuple[FloatArray, 
             & (trace > 0.0)
         )
         fallback = ~(certain & (good | ~need))
+        del good, gap_min, beta
         kappa = np.where(need, (z - sigma * yf) / trace, 0.0)  # |λ − floor| / f'(y)
+        del q, b, b00, b11, b22, sq, p, yf, sigma, z, step, trace, certain, odd, one
     out = np.where(fill, np.array([[floor], [floor], [floor], [0.0], [0.0], [0.0]]), entries)
     out[:3] += kappa * cdiag
     out[3:] += kappa * (a[3:] * m[::-1] + pairs)
