@@ -351,8 +351,13 @@ def clamp_floor3_newton(entries: FloatArray, floor: float) -> tuple[FloatArray, 
         kappa = np.where(need, (z - sigma * yf) / trace, 0.0)  # |λ − floor| / f'(y)
         del q, b, b00, b11, b22, sq, p, yf, sigma, z, step, trace, certain, odd, one
     out = np.where(fill, np.array([[floor], [floor], [floor], [0.0], [0.0], [0.0]]), entries)
-    out[:3] += kappa * cdiag
-    out[3:] += kappa * (a[3:] * m[::-1] + pairs)
+    cdiag *= kappa  # in place (same operations): no further (3, n) temporaries
+    out[:3] += cdiag
+    off = m[::-1]
+    np.multiply(a[3:], off, out=off)
+    off += pairs
+    off *= kappa
+    out[3:] += off
     return out, fallback
 
 

@@ -164,6 +164,7 @@ def _bounded_average_3x3(
     outer = components[list(rows)] * components[list(cols)]  # (6, ..., K, M)
     # Σ_k P_k,i (·) straight into the (6, ..., N, M) layout of the clamp (no transposing copy)
     entries = np.swapaxes(probabilities, -1, -2) @ outer  # (6, ..., N, M)
+    del outer, components
     bounded, _ = clamp3_entries(entries.reshape(6, -1), config.covar_min, config.covar_max)
     bounded = bounded.reshape(entries.shape)  # (6, ..., N, M)
     averaged = np.swapaxes(bounded, -1, -2) @ time_weights  # (6, ..., M)
