@@ -151,6 +151,12 @@ def per_step_covariances(probabilities: FloatArray, deviations: FloatArray) -> F
     return np.swapaxes(_weighted_per_step(probabilities, outer), -3, -4)
 
 
+#: Blocks per chunk of the closed-form per-step clamp: the chunk's temporaries ((6, n) and (n,)
+#: float64 arrays, ≲ 75 kB each) stay below glibc's mmap and trim thresholds, so that they are
+#: reused from the heap instead of being page-faulted in again after every update.
+CLAMP_CHUNK_BLOCKS = 1536
+
+
 def _bounded_average_3x3(
     probabilities: FloatArray,
     deviations: FloatArray,
@@ -158,17 +164,34 @@ def _bounded_average_3x3(
     config: UpdateConfig,
 ) -> FloatArray:
     """Σ_i T_i boundcovar(Σ_k P_k,i ε_k ε_kᵀ) for B = 3 on the six unique entries, with the
-    closed-form clamp (Alg. 1 lines 23, 24, 28): → (..., M, 3, 3)."""
+    closed-form clamp (Alg. 1 lines 23, 24, 28): → (..., M, 3, 3).
+
+    Computed in chunks of whole batch entries (sessions) of about CLAMP_CHUNK_BLOCKS blocks:
+    every operation is per batch entry (the matmuls per 2-D slice) or per block (the clamp), so
+    the result is bitwise that of one pass, with a much smaller peak of temporaries.
+    """
     rows, cols = ENTRY_INDEX
-    components = np.moveaxis(deviations, -1, 0)  # (3, ..., K, M) view
-    outer = components[list(rows)] * components[list(cols)]  # (6, ..., K, M)
-    # Σ_k P_k,i (·) straight into the (6, ..., N, M) layout of the clamp (no transposing copy)
-    entries = np.swapaxes(probabilities, -1, -2) @ outer  # (6, ..., N, M)
-    del outer, components
-    bounded, _ = clamp3_entries(entries.reshape(6, -1), config.covar_min, config.covar_max)
-    bounded = bounded.reshape(entries.shape)  # (6, ..., N, M)
-    averaged = np.swapaxes(bounded, -1, -2) @ time_weights  # (6, ..., M)
-    return from_entries(averaged)
+    batch = deviations.shape[:-3]
+    n_samples, n_dims = deviations.shape[-3:-1]
+    n_steps = probabilities.shape[-1]
+    flat_dev = deviations.reshape(-1, n_samples, n_dims, 3)  # (S, K, M, 3)
+    flat_prob = probabilities.reshape(-1, n_samples, n_steps)  # (S, K, N)
+    n_batch = flat_dev.shape[0]
+    per_chunk = max(1, CLAMP_CHUNK_BLOCKS // max(1, n_steps * n_dims))
+    averaged = np.empty((6, n_batch, n_dims))
+    for start in range(0, n_batch, per_chunk):
+        stop = min(start + per_chunk, n_batch)
+        components = np.moveaxis(flat_dev[start:stop], -1, 0)  # (3, s, K, M) view
+        outer = components[list(rows)] * components[list(cols)]  # (6, s, K, M)
+        # Σ_k P_k,i (·) straight into the (6, s, N, M) layout of the clamp (no transposing copy)
+        entries = np.swapaxes(flat_prob[start:stop], -1, -2) @ outer  # (6, s, N, M)
+        del outer, components
+        bounded, _ = clamp3_entries(entries.reshape(6, -1), config.covar_min, config.covar_max)
+        bounded = bounded.reshape(entries.shape)  # (6, s, N, M)
+        del entries
+        averaged[:, start:stop] = np.swapaxes(bounded, -1, -2) @ time_weights  # (6, s, M)
+        del bounded
+    return from_entries(averaged.reshape(6, *batch, n_dims))
 
 
 def weighted_covariance(weights: FloatArray, deviations: FloatArray) -> FloatArray:
