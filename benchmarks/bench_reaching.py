@@ -19,8 +19,10 @@ record (largest eigenvalue of every block) is eigvalsh for numpy and the compile
 The protocol rows are measured twice in the same run: with the allocator as the process starts
 (glibc defaults), then — where glibc's ``mallopt`` is available — with the heap kept
 (``M_TRIM_THRESHOLD`` = 1 GiB, "heap kept"): by default glibc returns the freed top of the heap to
-the OS after every update, and the ≈ 1.5 MB of numpy temporaries of the next update page-fault
-back in (≈ 30 % of the numpy protocol).  ``--malloc default`` skips the second measurement.
+the OS after every update, and the numpy temporaries of the next update page-fault back in (the
+per-step clamp therefore runs in chunks of sessions whose temporaries stay below the trim
+threshold).  The minor page faults per update (``ru_minflt``, best run) are printed.
+``--malloc default`` skips the second measurement.
 """
 
 from __future__ import annotations
@@ -102,8 +104,22 @@ def make_updater(kernel: str) -> Callable[..., tuple[Any, ...]]:
     return step
 
 
+def _minor_faults() -> int:
+    """Minor page faults of this process so far (0 where ``resource`` is unavailable)."""
+    try:
+        import resource
+    except ImportError:  # not on Unix
+        return 0
+    return int(resource.getrusage(resource.RUSAGE_SELF).ru_minflt)
+
+
+#: minor page faults per update of the last :func:`protocol` run
+LAST_FAULTS_PER_UPDATE = [0.0]
+
+
 def protocol(experiment: Any, kernel: str, n_updates: int) -> tuple[float, np.ndarray]:
-    """Run the protocol for ``n_updates``; (seconds, learning curve (S, U))."""
+    """Run the protocol for ``n_updates``; (seconds, learning curve (S, U)).  The minor page
+    faults per update go to ``LAST_FAULTS_PER_UPDATE[0]``."""
     task = experiment.build_task()
     schedule = experiment.build_schedule()
     factory = experiment.optimizer_factory(task)
@@ -127,6 +143,7 @@ def protocol(experiment: Any, kernel: str, n_updates: int) -> tuple[float, np.nd
     # written in place instead of stacked
     noise = np.empty((n_sessions, n_samples, *mean.shape[1:]))
     draws = [(generator.standard_normal, noise[s]) for s, generator in enumerate(generators)]
+    faults = _minor_faults()
     start = time.perf_counter()
     for u in range(n_updates):
         goal = schedule(u)
@@ -137,7 +154,9 @@ def protocol(experiment: Any, kernel: str, n_updates: int) -> tuple[float, np.nd
         costs = rollout(task, samples, goal)
         exploration(covar)  # the exploration record of the runner (largest eigenvalue)
         mean, covar, paths = update(mean, covar, samples, costs, basis, config, paths)
-    return time.perf_counter() - start, curve
+    seconds = time.perf_counter() - start
+    LAST_FAULTS_PER_UPDATE[0] = (_minor_faults() - faults) / max(1, n_updates)
+    return seconds, curve
 
 
 def single_tell(experiment: Any, kernel: str, repeat: int) -> tuple[float, float]:
@@ -197,12 +216,20 @@ def _keep_heap() -> bool:
 
 
 def _best_protocol(experiment: Any, kernel: str, repeat: int) -> tuple[float, np.ndarray]:
+    """Best of ``repeat`` runs after a warm-up; the page faults per update of the best run are
+    stored under ``_FAULTS[kernel]`` (or ``_FAULTS[kernel + ' kept']`` once the heap is kept)."""
     protocol(experiment, kernel, 5)  # warm-up
-    best, curve = np.inf, np.empty(0)
+    best, curve, faults = np.inf, np.empty(0), 0.0
     for _ in range(repeat):
         seconds, curve = protocol(experiment, kernel, experiment.updates)
-        best = min(best, seconds)
+        if seconds < best:
+            best, faults = seconds, LAST_FAULTS_PER_UPDATE[0]
+    _FAULTS[kernel + (" kept" if _HEAP_KEPT[0] else "")] = faults
     return float(best), curve
+
+
+_FAULTS: dict[str, float] = {}
+_HEAP_KEPT = [False]
 
 
 def _row(name: str, seconds: float, twin: float, target: float | None) -> str:
@@ -238,6 +265,7 @@ def main(argv: list[str] | None = None) -> int:
         times[kernel], curves[kernel] = _best_protocol(experiment, kernel, args.repeat)
     kept: dict[str, float] = {}  # after the default rows: mallopt cannot be undone
     if args.malloc == "both" and _keep_heap():
+        _HEAP_KEPT[0] = True
         for kernel in kernels:
             kept[kernel], _ = _best_protocol(experiment, kernel, args.repeat)
     twin_seconds, twin_curve = protocol(experiment, "twin", args.twin_updates)
@@ -266,6 +294,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  ** glibc mallopt(M_TRIM_THRESHOLD, {_KEPT_HEAP_BYTES >> 20} MiB) in this process "
               "after the rows above: freed heap is kept between updates instead of being "
               "returned to the OS and page-faulted back")
+    print("  minor page faults per update (best run): "
+          + ", ".join(f"{name} {count:.1f}" for name, count in _FAULTS.items()))
     if first_call:
         print(f"  {first_call}")
     agreement = [f"single tell vs numpy: {k} {tell[k][1]:.1e}" for k in [*kernels[1:], "twin"]]
