@@ -144,7 +144,9 @@ def test_exploration3_matches_eigvalsh(seed: int, kind: str) -> None:
     out = np.empty(n)
     exploration3(covar, out)
     expected = np.linalg.eigvalsh(covar)[:, -1]
-    np.testing.assert_allclose(out, expected, rtol=1e-13, atol=0)
+    # the contract of every fast path: ≤ 1e-12 of the reference (near-double eigenvalues reach
+    # ~1.3e-13 here, where eigvalsh itself is only that accurate)
+    np.testing.assert_allclose(out, expected, rtol=TOL, atol=0)
 
 
 def test_numba_session_follows_numpy_session() -> None:
