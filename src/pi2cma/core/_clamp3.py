@@ -118,10 +118,12 @@ def to_entries(covar: FloatArray) -> FloatArray:
 
 def from_entries(entries: FloatArray) -> FloatArray:
     """(6, ...) unique entries → (..., 3, 3) symmetric matrices."""
-    a00, a11, a22, a01, a02, a12 = entries
-    return np.stack([a00, a01, a02, a01, a11, a12, a02, a12, a22], axis=-1).reshape(
-        (*entries.shape[1:], 3, 3)
-    )
+    full = entries.reshape(6, -1)[_FULL_INDEX]  # (9, n): one gather instead of a stack
+    return np.ascontiguousarray(full.T).reshape((*entries.shape[1:], 3, 3))
+
+
+#: Row-major (3, 3) positions → entry index (a00, a01, a02, a01, a11, a12, a02, a12, a22).
+_FULL_INDEX = np.array([0, 3, 4, 3, 1, 5, 4, 5, 2])
 
 
 def bound_covar3(

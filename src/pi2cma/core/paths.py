@@ -146,3 +146,79 @@ def cumulate(
     new_sigma = sigma * np.exp((c_sigma / d_sigma) * (norm_sigma / constants.chi_n - 1.0))
     new_covar = new_sigma[..., None, None] ** 2 * new_normalized
     return new_covar, PathState(new_sigma, path_sigma, path_c, generation)
+
+
+def cumulate_bound3(
+    state: PathState,
+    covar: FloatArray,
+    step: FloatArray,
+    rank_mu: FloatArray,
+    weights: FloatArray,
+    covar_min: float | None,
+    covar_max: float | None,
+) -> tuple[FloatArray, PathState]:
+    """:func:`cumulate` followed by the closed-form 3 × 3 bound
+    (:func:`~pi2cma.core._clamp3.bound_covar3`), fused on the six unique entries (6, n) of the
+    symmetric blocks: bitwise the same numbers (``covar`` and ``rank_mu`` are exactly symmetric),
+    with fewer numpy calls.  Returns the bounded σ'² C' (..., M, 3, 3), exactly symmetric."""
+    from ._clamp3 import (
+        ENTRY_INDEX,
+        clamp3_entries,
+        from_entries,
+        inverse_sqrt3_entries,
+        to_entries,
+    )
+
+    n = 3
+    sigma = state.sigma
+    entry_shape = (6, *sigma.shape)  # the constants (..., 1) broadcast over M
+    mu_eff = 1.0 / np.sum(weights**2, axis=-1)  # (...)
+    constants = PathConstants.default(n, mu_eff[..., None])  # broadcast over M
+    c_sigma, d_sigma, c_c = constants.c_sigma, constants.d_sigma, constants.c_c
+    c_1, c_mu = constants.c_1, constants.c_mu
+
+    sigma2 = sigma**2
+    normalized = to_entries(covar).reshape(entry_shape)  # exact: covar is symmetric
+    normalized /= sigma2  # C
+    y_w = step / sigma[..., None]  # eq (41)
+    mu_eff_m = mu_eff[..., None]
+    # eq (43)
+    flat = normalized.reshape(6, -1)
+    inv_e, ok = inverse_sqrt3_entries(flat)
+    inv = from_entries(inv_e)
+    if not ok.all():
+        hard = np.flatnonzero(~ok)
+        inv[hard] = inverse_sqrt_eigh(from_entries(flat[:, hard]))
+    whitened = np.einsum("...bc,...c->...b", inv.reshape(covar.shape), y_w)
+    path_sigma = (1.0 - c_sigma[..., None]) * state.path_sigma + np.sqrt(
+        c_sigma * (2.0 - c_sigma) * mu_eff_m
+    )[..., None] * whitened
+    norm_sigma = np.linalg.norm(path_sigma, axis=-1)
+    generation = state.generation + 1
+    threshold = (1.4 + 2.0 / (n + 1.0)) * constants.chi_n
+    h_sigma = (norm_sigma / np.sqrt(1.0 - (1.0 - c_sigma) ** (2 * generation)) < threshold).astype(
+        float
+    )
+    # eq (45)
+    path_c = (1.0 - c_c[..., None]) * state.path_c + (
+        h_sigma * np.sqrt(c_c * (2.0 - c_c) * mu_eff_m)
+    )[..., None] * y_w
+    delta_h = (1.0 - h_sigma) * c_c * (2.0 - c_c)
+    components = path_c.reshape(-1, n).T  # (3, n)
+    rows, cols = ENTRY_INDEX
+    rank_one = (components[list(rows)] * components[list(cols)]).reshape(entry_shape)
+    # eq (47) with Σ w = 1
+    new_normalized = (1.0 - c_1 - c_mu) * normalized
+    rank_one += delta_h * normalized
+    rank_one *= c_1
+    new_normalized += rank_one
+    scaled_mu = to_entries(rank_mu).reshape(entry_shape)  # exact: rank_mu is symmetric
+    scaled_mu /= sigma2
+    scaled_mu *= c_mu
+    new_normalized += scaled_mu
+    # eq (44)
+    new_sigma = sigma * np.exp((c_sigma / d_sigma) * (norm_sigma / constants.chi_n - 1.0))
+    new_normalized *= new_sigma**2
+    bounded, _ = clamp3_entries(new_normalized.reshape(6, -1), covar_min, covar_max)
+    new_covar = from_entries(bounded).reshape(covar.shape)
+    return new_covar, PathState(new_sigma, path_sigma, path_c, generation)

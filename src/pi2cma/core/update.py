@@ -22,7 +22,7 @@ from ._clamp3 import ENTRY_INDEX, clamp3_entries, from_entries
 from ._validation import FloatArray, as_float_array, require_finite, require_spd
 from .config import UpdateConfig
 from .covariance import bound_covar, symmetrize
-from .paths import PathState, cumulate
+from .paths import PathState, cumulate, cumulate_bound3
 from .weighting import costs_to_probabilities
 
 
@@ -303,9 +303,17 @@ def finish_covariance(
         new_covar = covar * config.decay**2
     elif config.evolution_paths:
         state = paths if paths is not None else PathState.initial(mean.shape[:-1], mean.shape[-1])
-        new_covar, new_paths = cumulate(state, covar, new_mean - mean, raw_covar, weights)
-        if _bound_needed(config):
-            new_covar = _bound(new_covar, config)
+        if _closed_form_applies(config, mean.shape[-1]):
+            new_covar, new_paths = cumulate_bound3(
+                state, covar, new_mean - mean, raw_covar, weights, config.covar_min,
+                config.covar_max,
+            )
+            if config.covar_update != "adapt" or config.learning_rate >= 1.0:
+                return new_covar, new_paths  # exactly symmetric: symmetrize is the identity
+        else:
+            new_covar, new_paths = cumulate(state, covar, new_mean - mean, raw_covar, weights)
+            if _bound_needed(config):
+                new_covar = _bound(new_covar, config)
     elif bounded_steps:
         # The T-weighted average of matrices whose eigenvalues lie in [λ_min, λ_max] stays
         # inside those bounds (Weyl), and an average of diagonal matrices is diagonal.
