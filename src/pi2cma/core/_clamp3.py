@@ -316,7 +316,7 @@ def clamp_floor3_newton(entries: FloatArray, floor: float) -> tuple[FloatArray, 
         fill = two | (odd & above)  # two or three below: floor·I + ...
         need = one | two
         del f_floor, above, two
-        sigma = 1.0 - 2.0 * one  # −1: the smallest eigenvalue, +1: the largest
+        sigma = np.where(one, -1.0, 1.0)  # −1: the smallest eigenvalue, +1: the largest
         d = sigma * det
         s = d / (2.0 * p * p2)
         del p2

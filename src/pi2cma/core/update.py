@@ -14,6 +14,7 @@ batch axes ``...`` (independent sessions) are carried through.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -45,13 +46,20 @@ class UpdateInfo:
 
 def cost_to_go(costs: FloatArray) -> FloatArray:
     """S_k,i = Σ_{j ≥ i} r_k,j (terminal cost already in the last step): (..., K, N) → same."""
-    return np.flip(np.cumsum(np.flip(costs, axis=-1), axis=-1), axis=-1)
+    return np.cumsum(costs[..., ::-1], axis=-1)[..., ::-1]  # (flip by slicing: cheaper)
 
 
 def linear_time_weights(n_steps: int) -> FloatArray:
     """T_i = (N − i) / Σ_j (N − j), i = 0..N−1 (Alg. 1 line 27; the text's "(N−1)" is a typo)."""
+    return _linear_time_weights(n_steps).copy()
+
+
+@functools.lru_cache(maxsize=8)
+def _linear_time_weights(n_steps: int) -> FloatArray:
     weights = np.arange(n_steps, 0, -1, dtype=np.float64)
-    return weights / weights.sum()
+    weights = weights / weights.sum()
+    weights.flags.writeable = False
+    return weights
 
 
 def activation_time_weights(basis: FloatArray) -> FloatArray:
@@ -151,6 +159,8 @@ def per_step_covariances(probabilities: FloatArray, deviations: FloatArray) -> F
     return np.swapaxes(_weighted_per_step(probabilities, outer), -3, -4)
 
 
+_ROWS, _COLS = (np.array(index) for index in ENTRY_INDEX)
+
 #: Blocks per chunk of the closed-form per-step clamp: the chunk's temporaries ((6, n) and (n,)
 #: float64 arrays, ≲ 75 kB each) stay below glibc's mmap and trim thresholds, so that they are
 #: reused from the heap instead of being page-faulted in again after every update.
@@ -170,7 +180,7 @@ def _bounded_average_3x3(
     every operation is per batch entry (the matmuls per 2-D slice) or per block (the clamp), so
     the result is bitwise that of one pass, with a much smaller peak of temporaries.
     """
-    rows, cols = ENTRY_INDEX
+    rows, cols = _ROWS, _COLS
     batch = deviations.shape[:-3]
     n_samples, n_dims = deviations.shape[-3:-1]
     n_steps = probabilities.shape[-1]
@@ -181,8 +191,8 @@ def _bounded_average_3x3(
     averaged = np.empty((6, n_batch, n_dims))
     for start in range(0, n_batch, per_chunk):
         stop = min(start + per_chunk, n_batch)
-        components = np.moveaxis(flat_dev[start:stop], -1, 0)  # (3, s, K, M) view
-        outer = components[list(rows)] * components[list(cols)]  # (6, s, K, M)
+        components = flat_dev[start:stop].transpose(3, 0, 1, 2)  # (3, s, K, M) view
+        outer = components[rows] * components[cols]  # (6, s, K, M)
         # Σ_k P_k,i (·) straight into the (6, s, N, M) layout of the clamp (no transposing copy)
         entries = np.swapaxes(flat_prob[start:stop], -1, -2) @ outer  # (6, s, N, M)
         del outer, components

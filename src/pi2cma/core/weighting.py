@@ -31,10 +31,10 @@ def pi2_probabilities(costs: FloatArray, eliteness: float) -> FloatArray:
     high = costs.max(axis=-1, keepdims=True)
     spread = high - low
     scale = np.maximum(np.abs(low), np.abs(high))
-    flat = spread <= FLAT_COSTS_RTOL * scale
-    safe_spread = np.where(flat | (spread == 0), 1.0, spread)
+    flat = (spread <= FLAT_COSTS_RTOL * scale) | (spread == 0)
+    safe_spread = np.where(flat, 1.0, spread)
     exponents = np.exp(-eliteness * (costs - low) / safe_spread)
-    exponents = np.where(flat | (spread == 0), 1.0, exponents)
+    exponents = np.where(flat, 1.0, exponents)
     return exponents / exponents.sum(axis=-1, keepdims=True)
 
 
