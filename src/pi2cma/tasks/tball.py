@@ -201,7 +201,13 @@ class _Simulator:
         # MuJoCo picks its GL backend at its first import: choose headless EGL before it, so
         # that frames can still be rendered later in this process (tball_render).
         os.environ.setdefault("MUJOCO_GL", "egl")
-        import mujoco  # lazy: `import pi2cma` must not import MuJoCo
+        try:
+            import mujoco  # lazy: `import pi2cma` must not import MuJoCo
+        except ModuleNotFoundError as error:
+            raise ModuleNotFoundError(
+                "the T-ball task needs MuJoCo, which is not installed: "
+                "pip install 'pi2cma[mujoco]'"
+            ) from error
         from mujoco import batch as mujoco_batch
 
         self._mujoco = mujoco
