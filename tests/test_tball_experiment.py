@@ -83,3 +83,13 @@ def test_claims_fail_when_the_peak_is_late_or_run_is_short() -> None:
     short = planted_history(26)
     short = {k: v[:, :10] for k, v in short.items()}
     assert all(c.passed is None for c in tball_claims(short) if c.name != "first_landing_in_target")
+
+
+def test_missing_mujoco_names_the_extra(monkeypatch: pytest.MonkeyPatch) -> None:
+    import sys
+
+    from pi2cma.tasks import tball
+
+    monkeypatch.setitem(sys.modules, "mujoco", None)  # import mujoco now fails
+    with pytest.raises(ModuleNotFoundError, match=r"pip install 'pi2cma\[mujoco\]'"):
+        tball._Simulator(tball.TBallConfig())
