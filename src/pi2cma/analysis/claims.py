@@ -52,6 +52,22 @@ def _round(value: float, digits: int = 4) -> float:
     return float(np.round(value, digits))
 
 
+def _minimal_claim(
+    name: str, statement: str, total: FloatArray, window: tuple[int, int], floor: float
+) -> Claim:
+    """ "Exploration is at its minimum": mean Λ over ``window`` ≤ MINIMUM_TOLERANCE · M·λ_min."""
+    values = _window(total, *window)
+    level = None if values is None else _round(values.mean())
+    return Claim(
+        name,
+        statement,
+        floor,
+        level,
+        f"mean Λ over updates {window[0]}–{window[1] - 1} ≤ {MINIMUM_TOLERANCE}·M·λ_min",
+        None if level is None else level <= MINIMUM_TOLERANCE * floor,
+    )
+
+
 def reaching_claims(
     history: dict[str, np.ndarray],
     task: ReachingArm,
@@ -79,16 +95,13 @@ def reaching_claims(
             (20 <= peak <= 40 and first[peak] > 2 * floor) if n_updates >= 100 else None,
         )
     )
-    window = _window(total, 100, 150)
-    level = None if window is None else _round(window.mean())
     claims.append(
-        Claim(
+        _minimal_claim(
             "exploration_minimal_100_149",
             "After 100 updates exploration approximately reaches its minimum M·λ_min = 1 (4.2)",
+            total,
+            (100, 150),
             floor,
-            level,
-            f"mean Λ over updates 100–149 ≤ {MINIMUM_TOLERANCE}·M·λ_min",
-            None if level is None else level <= MINIMUM_TOLERANCE * floor,
         )
     )
     before, after = _window(total, 100, 150), _window(total, 150, 180)
@@ -103,16 +116,13 @@ def reaching_claims(
             None if rise is None else rise >= 2.0,
         )
     )
-    window = _window(total, 180, 200)
-    level = None if window is None else _round(window.mean())
     claims.append(
-        Claim(
+        _minimal_claim(
             "relearned_by_180",
             "At update 180 the task has again been learned, and exploration is minimal (4.2)",
+            total,
+            (180, 200),
             floor,
-            level,
-            f"mean Λ over updates 180–199 ≤ {MINIMUM_TOLERANCE}·M·λ_min",
-            None if level is None else level <= MINIMUM_TOLERANCE * floor,
         )
     )
     window = _window(total, 200, 250)
@@ -127,16 +137,13 @@ def reaching_claims(
             None if level is None else level >= 1.5 * floor,
         )
     )
-    window = _window(total, 280, 300)
-    level = None if window is None else _round(window.mean())
     claims.append(
-        Claim(
+        _minimal_claim(
             "decays_after_250",
             "When the goal remains still again at update 250, exploration decreases again (4.2)",
+            total,
+            (280, 300),
             floor,
-            level,
-            f"mean Λ over updates 280–299 ≤ {MINIMUM_TOLERANCE}·M·λ_min",
-            None if level is None else level <= MINIMUM_TOLERANCE * floor,
         )
     )
     n_first = min(100, n_updates)
